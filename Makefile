@@ -1,0 +1,40 @@
+# vuf-force: the two commands a newcomer needs are `make demo` and `make test`.
+# Both create .venv on a fresh machine, install the pinned dependencies and our four
+# packages, set AMENT_PREFIX_PATH, and run.
+
+PYTHON ?= python3
+VENV ?= .venv
+VENV_ABS := $(abspath $(VENV))
+BIN := $(VENV_ABS)/bin
+PKGS := vuf_msgs_py vuf_arm_sim vuf_controller vuf_bringup
+STAMP := $(VENV)/.vuf-installed
+PKG_FILES := $(foreach p,$(PKGS),ros_ws/src/$(p)/setup.py ros_ws/src/$(p)/package.xml)
+
+export AMENT_PREFIX_PATH := $(VENV_ABS)
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export MPLBACKEND := Agg
+OUT ?= out/demo
+
+.PHONY: setup demo test bench paper clean-venv
+
+setup: $(STAMP)
+
+$(STAMP): requirements.lock $(PKG_FILES)
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade 'pip>=24'
+	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PKGS),-e ros_ws/src/$(p))
+	$(BIN)/python -c "import rclpy, pinocchio, skfuzzy, rosbags, mcap_ros2; print('environment ready:', '$(VENV_ABS)')"
+	touch $@
+
+demo: $(STAMP)
+	$(BIN)/vuf demo --out $(OUT)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+clean-venv:
+	rm -rf $(VENV)

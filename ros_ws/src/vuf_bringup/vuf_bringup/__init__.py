@@ -1,0 +1,1 @@
+"""Orchestrator, scenarios, MCAP recorder, replay, analysis and figures, and the vuf command line."""

@@ -1,0 +1,105 @@
+"""Shared fixtures: an isolated ROS domain per test, a probe node, and node processes that are
+always stopped and reaped."""
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+from pathlib import Path
+from typing import Iterator, List
+
+import pytest
+
+from vuf_bringup.process import NodeProcess, executable_command, isolated_env, wait_for_nodes
+
+REPO = Path(__file__).resolve().parents[1]
+_started: List[NodeProcess] = []
+
+
+def _lock_domain() -> tuple:
+    """Hold an exclusive lock on a free ROS domain id, so parallel test runs never share one."""
+    ids = list(range(1, 101))
+    random.shuffle(ids)
+    for domain_id in ids:
+        handle = open(f"/tmp/vuf-ros-domain-{domain_id}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return domain_id, handle
+        except OSError:
+            handle.close()
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100: too many parallel test runs")
+
+
+@pytest.fixture
+def ros_domain(monkeypatch) -> Iterator[int]:
+    """A ROS_DOMAIN_ID of this test's own, discovery limited to localhost."""
+    domain_id, handle = _lock_domain()
+    for key, value in isolated_env(domain_id, base={}).items():
+        monkeypatch.setenv(key, value)
+    monkeypatch.setenv("AMENT_PREFIX_PATH", os.environ.get("AMENT_PREFIX_PATH") or str(Path(os.sys.prefix)))
+    try:
+        yield domain_id
+    finally:
+        handle.close()
+
+
+@pytest.fixture
+def ros_probe(ros_domain):
+    """(context, node, executor) in this test's domain; shut down afterwards."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = rclpy.create_node("vuf_test_probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield context, node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+
+class Launcher:
+    """Starts our executables in the test's domain; the fixture stops and reaps them."""
+
+    def __init__(self, domain_id: int, probe) -> None:
+        self.domain_id = domain_id
+        self.probe = probe
+        self.processes: List[NodeProcess] = []
+
+    def start(self, executable: str, *ros_args: str, name: str | None = None, wait: bool = True,
+              timeout: float = 30.0, cmd=None) -> NodeProcess:
+        command = list(cmd) if cmd else executable_command(executable)
+        if ros_args:
+            command += ["--ros-args", *ros_args]
+        proc = NodeProcess(name or executable, command, isolated_env(self.domain_id))
+        self.processes.append(proc)
+        _started.append(proc)
+        if wait:
+            _context, node, executor = self.probe
+            wait_for_nodes(node, executor, [name or executable], timeout=timeout, processes=[proc])
+        return proc
+
+    def stop_all(self) -> None:
+        for proc in reversed(self.processes):
+            proc.stop()
+
+
+@pytest.fixture
+def launch(ros_domain, ros_probe) -> Iterator[Launcher]:
+    launcher = Launcher(ros_domain, ros_probe)
+    try:
+        yield launcher
+    finally:
+        launcher.stop_all()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    alive = [p for p in _started if p.poll() is None]
+    for proc in alive:
+        proc.stop()
+    if alive:
+        raise RuntimeError(f"processes outlived their tests and were killed: {alive}")
