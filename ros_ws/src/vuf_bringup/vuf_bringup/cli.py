@@ -1,0 +1,68 @@
+"""The `vuf` command line: run, compare, paper, sweep; topic, node, param and bag verbs.
+
+Each verb group lives in its own module under `vuf_bringup.commands` and registers its
+subcommands here; the topic/node/param/bag verbs mirror ros2cli's verbs, flags and output
+formats so that users of `ros2 topic echo` or `ros2 param set` feel at home on machines
+without ros2cli.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import List, Optional
+
+# (verb, module under vuf_bringup.commands, one-line help)
+VERBS = (
+    ("run", "run", "run one scenario through the node graph or the core backend"),
+    ("compare", "compare", "run one scenario with several strategies and overlay the results"),
+    ("paper", "paper", "reproduce the paper's Section 5 (plane, incline, sine)"),
+    ("sweep", "sweep", "run a scenario over a grid of parameter values"),
+    ("topic", "topic", "list, echo and measure topics (like ros2 topic)"),
+    ("node", "node", "list nodes (like ros2 node)"),
+    ("param", "param", "list, get, set, dump and load parameters (like ros2 param)"),
+    ("bag", "bag", "info, play, plot, metrics and recover bags (like ros2 bag)"),
+    ("docs", "docs", "regenerate docs/parameters.md from the parameter declarations"),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vuf", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="verb", metavar="VERB")
+    sub.required = True
+    for verb, module_name, help_text in VERBS:
+        try:
+            module = importlib.import_module(f"vuf_bringup.commands.{module_name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"vuf_bringup.commands.{module_name}":
+                raise
+            p = sub.add_parser(verb, help=f"{help_text} [not available yet]")
+            p.set_defaults(func=_not_yet(verb))
+            continue
+        p = sub.add_parser(verb, help=help_text, description=help_text)
+        module.register(p)
+    return parser
+
+
+def _not_yet(verb: str):
+    def run(_args) -> int:
+        print(f"vuf {verb}: not implemented yet in this version of vuf-force", file=sys.stderr)
+        return 3
+    return run
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+    except (ValueError, FileNotFoundError, KeyError, TimeoutError) as exc:
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"vuf {args.verb}: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

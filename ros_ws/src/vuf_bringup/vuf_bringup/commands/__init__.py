@@ -1,0 +1,1 @@
+"""Verb groups of the `vuf` command line; each module has register(parser)."""

@@ -1,0 +1,126 @@
+"""Build and read the graph's messages from plain numbers.
+
+The nodes and the core backend both build every message through these functions, so both
+backends write the same bytes. Sim time is an integer count of nanoseconds: step k of a run
+with period dt is stamped ``k * dt_ns``; seconds are derived from it in one place
+(`seconds`), never accumulated as floats.
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence, Tuple
+
+from .topics import BASE_FRAME
+
+NS_PER_S = 1_000_000_000
+
+
+def dt_ns(dt: float) -> int:
+    """The control period in integer nanoseconds; ValueError unless dt is a whole number of ns."""
+    ns = int(round(dt * NS_PER_S))
+    if ns <= 0 or abs(ns - dt * NS_PER_S) > 1e-3:
+        raise ValueError(f"dt = {dt!r} s must be a positive whole number of nanoseconds")
+    return ns
+
+
+def seconds(t_ns: int) -> float:
+    return t_ns / NS_PER_S
+
+
+def to_stamp(t_ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=int(t_ns // NS_PER_S), nanosec=int(t_ns % NS_PER_S))
+
+
+def stamp_ns(stamp) -> int:
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def header(t_ns: int, frame_id: str = BASE_FRAME):
+    from std_msgs.msg import Header
+
+    return Header(stamp=to_stamp(t_ns), frame_id=frame_id)
+
+
+def clock(t_ns: int):
+    from rosgraph_msgs.msg import Clock
+
+    return Clock(clock=to_stamp(t_ns))
+
+
+def joint_state(t_ns: int, names: Sequence[str], position: Sequence[float] = (),
+                velocity: Sequence[float] = (), effort: Sequence[float] = ()):
+    from sensor_msgs.msg import JointState
+
+    return JointState(header=header(t_ns, ""), name=list(names), position=[float(v) for v in position],
+                      velocity=[float(v) for v in velocity], effort=[float(v) for v in effort])
+
+
+def wrench(t_ns: int, force: Sequence[float], torque: Sequence[float] = (0.0, 0.0, 0.0)):
+    from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+
+    return WrenchStamped(header=header(t_ns), wrench=Wrench(
+        force=Vector3(x=float(force[0]), y=float(force[1]), z=float(force[2])),
+        torque=Vector3(x=float(torque[0]), y=float(torque[1]), z=float(torque[2]))))
+
+
+def quaternion_from_matrix(r) -> Tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation matrix (Shepperd's method, w >= 0)."""
+    m00, m01, m02 = float(r[0][0]), float(r[0][1]), float(r[0][2])
+    m10, m11, m12 = float(r[1][0]), float(r[1][1]), float(r[1][2])
+    m20, m21, m22 = float(r[2][0]), float(r[2][1]), float(r[2][2])
+    trace = m00 + m11 + m22
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        w, x, y, z = 0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        w, x, y, z = (m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        w, x, y, z = (m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        w, x, y, z = (m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    return x, y, z, w
+
+
+def pose(t_ns: int, position: Sequence[float], rotation) -> object:
+    from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+
+    x, y, z, w = quaternion_from_matrix(rotation)
+    return PoseStamped(header=header(t_ns), pose=Pose(
+        position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])),
+        orientation=Quaternion(x=x, y=y, z=z, w=w)))
+
+
+def point(t_ns: int, p: Sequence[float]):
+    from geometry_msgs.msg import Point, PointStamped
+
+    return PointStamped(header=header(t_ns), point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
+
+
+def vector3(t_ns: int, v: Sequence[float]):
+    from geometry_msgs.msg import Vector3, Vector3Stamped
+
+    return Vector3Stamped(header=header(t_ns), vector=Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])))
+
+
+def diagnostic_array(t_ns: int, statuses: Sequence[Tuple[str, int, str, Mapping[str, object]]]):
+    """DiagnosticArray from (name, level, message, key-values) tuples; level 0 OK, 1 WARN,
+    2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    out = DiagnosticArray(header=header(t_ns, ""))
+    for name, level, message, values in statuses:
+        out.status.append(DiagnosticStatus(
+            level=bytes([level]), name=name, message=message, hardware_id="vuf-force",
+            values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()]))
+    return out
+
+
+def all_finite(values: Sequence[float]) -> bool:
+    return all(math.isfinite(v) for v in values)

@@ -1,0 +1,42 @@
+"""The one way our nodes run: the Jazzy shutdown idiom with a persistent executor.
+
+``spin_once`` in a ``while rclpy.ok()`` loop exits cleanly on shutdown (the EventsExecutor of
+the PyPI wheel does not); SIGINT/SIGTERM raise ExternalShutdownException or
+KeyboardInterrupt, both end the node quietly, and a node may end its own run by setting
+``node.finished`` (arm_sim does at the end of the scenario's duration).
+"""
+from __future__ import annotations
+
+import sys
+from typing import Callable, List, Optional
+
+
+def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) -> int:
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=sys.argv if args is None else args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, "finished", False):
+            executor.spin_once(timeout_sec=0.1)
+        code = int(getattr(node, "exit_code", 0))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as exc:
+        # A bad parameter or scenario value: say which, without a traceback.
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
