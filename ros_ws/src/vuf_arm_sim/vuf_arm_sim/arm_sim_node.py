@@ -1,0 +1,175 @@
+"""arm_sim: the simulated arm, its surface and F/T sensor, and the graph's clock.
+
+Lockstep (default): publish the state of step k stamped t_k, wait for the torque stamped t_k,
+integrate to t_(k+1), publish again; a command that does not come within `command_timeout`
+is a counted miss (the last torque is held). Realtime: step on a wall timer at 1/dt with
+whatever torque last arrived.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
+
+from vuf_msgs_py import messages, topics
+from vuf_msgs_py.params import ParameterBinding
+from vuf_msgs_py.qos import qos_for
+from vuf_msgs_py.runtime import run_node
+
+from .environment import EnvironmentParams
+from .model import JOINT_NAMES
+from .plant import PlantParams
+from .sensor import SensorParams
+from .simulation import ArmSimulation, SimParams, check_torque
+from .urdf import load_urdf_text
+
+PARAMETER_GROUPS = (("", SimParams()), ("plant", PlantParams()),
+                    ("environment", EnvironmentParams()), ("sensor", SensorParams()))
+DIAGNOSTICS_EVERY_S = 1.0
+
+
+class ArmSimNode(Node):
+    def __init__(self) -> None:
+        super().__init__("arm_sim")
+        # Parameters
+        self.params = ParameterBinding(self, PARAMETER_GROUPS)
+        self.params.listeners.append(self._on_params)
+        self.sim = ArmSimulation(self._plant_params(), self.params[""])
+        self.finished = False
+        # Publishers (critical path first: the wrench and joint states start the chain)
+        self.pub_wrench = self._publisher(WrenchStamped, topics.WRENCH)
+        self.pub_joints = self._publisher(JointState, topics.JOINT_STATES)
+        self.pub_clock = self._publisher(Clock, topics.CLOCK_TOPIC)
+        self.pub_pose = self._publisher(PoseStamped, topics.EE_POSE)
+        self.pub_surface = self._publisher(PointStamped, topics.SURFACE)
+        self.pub_diag = self._publisher(DiagnosticArray, topics.DIAGNOSTICS)
+        self._publisher(String, topics.ROBOT_DESCRIPTION).publish(String(data=load_urdf_text()))
+        # Subscriptions
+        self.create_subscription(JointState, topics.TORQUE_CMD, self._on_torque, qos_for(topics.TORQUE_CMD))
+        # Timers
+        self.awaiting = None  # stamp (ns) of the published state whose torque we wait for
+        self.sent_at = 0.0
+        self.pending_tau = None  # realtime: last accepted torque and whether it answered the last state
+        self.in_time = 0
+        self.diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / self.sim.sim_params.dt)))
+        if self.sim.sim_params.mode == "lockstep":
+            self.create_timer(0.005, self._on_lockstep_timer)
+        else:
+            self.started = False
+            self.create_timer(self.sim.sim_params.dt, self._on_realtime_tick)
+
+    def _publisher(self, msg_type, name):
+        return self.create_publisher(msg_type, name, qos_for(name))
+
+    def _plant_params(self) -> PlantParams:
+        return dataclasses.replace(self.params["plant"], environment=self.params["environment"],
+                                   sensor=self.params["sensor"])
+
+    # Callbacks
+    def _on_params(self, updated) -> None:
+        if {"plant", "environment", "sensor"} & set(updated):
+            self.sim.plant_params = self._plant_params()
+        if "" in updated:
+            self.sim.sim_params = self.params[""]
+
+    def _ready(self) -> bool:
+        need = self.sim.sim_params.wait_for_subscribers
+        return need == 0 or (self.pub_wrench.get_subscription_count() >= need
+                             and self.pub_joints.get_subscription_count() >= need
+                             and self.count_publishers(topics.TORQUE_CMD) >= 1)
+
+    def _on_lockstep_timer(self) -> None:
+        if self.finished:
+            return
+        if self.awaiting is None:
+            if self._ready():
+                self._publish_state()
+        elif time.monotonic() - self.sent_at > self.sim.sim_params.command_timeout:
+            self._step(None)
+
+    def _on_torque(self, msg: JointState) -> None:
+        stamp = messages.stamp_ns(msg.header.stamp)
+        check = check_torque(msg.name, msg.effort)
+        if self.sim.sim_params.mode == "realtime":
+            if check.ok:
+                self.pending_tau = (check.tau, stamp == self.sim.t_ns)
+            else:
+                self.pending_tau = (self.sim.refuse(check.reason), False)
+                self._publish_diagnostics()
+            return
+        if self.awaiting is None or stamp != self.awaiting:
+            return  # an answer to a state we no longer wait for (after a miss)
+        if check.ok:
+            self._step(check.tau)
+        else:
+            self._step(self.sim.refuse(check.reason), hold=False)
+            self._publish_diagnostics()
+
+    def _step(self, tau, hold: bool = True) -> None:
+        self.awaiting = None
+        self.sim.advance(tau, hold=hold)
+        if self.sim.finished:
+            self._finish()
+        else:
+            self._publish_state()
+
+    def _on_realtime_tick(self) -> None:
+        if self.finished or not (self.started or self._ready()):
+            return
+        if not self.started:
+            self.started = True
+            self._publish_state()
+            return
+        tau, in_time = (None, False) if self.pending_tau is None else self.pending_tau
+        self.in_time += int(in_time)
+        self.pending_tau = None
+        self.sim.advance(tau)
+        if self.sim.finished:
+            self._finish()
+        else:
+            self._publish_state()
+
+    def _publish_state(self) -> None:
+        sim, out, t_ns = self.sim, self.sim.output, self.sim.t_ns
+        self.awaiting, self.sent_at = t_ns, time.monotonic()
+        self.pub_wrench.publish(messages.wrench(t_ns, out.wrench[:3], out.wrench[3:]))
+        self.pub_joints.publish(messages.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau))
+        self.pub_clock.publish(messages.clock(t_ns))
+        self.pub_pose.publish(messages.pose(t_ns, out.tool_position, out.tool_rotation))
+        p = out.tool_position
+        self.pub_surface.publish(messages.point(t_ns, (out.x_e, p[1], p[2])))
+        if sim.k % self.diag_every == 0:
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        sim = self.sim
+        level = 0 if sim.misses == 0 and sim.refused == 0 else 1
+        text = "ok" if level == 0 else f"{sim.misses} missed commands, {sim.refused} refused" + (
+            f"; last refused: {sim.last_refusal}" if sim.last_refusal else "")
+        values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
+                  "refused_commands": sim.refused, "in_contact": bool(sim.output.in_contact),
+                  "mode": sim.sim_params.mode, "in_time": self.in_time}
+        self.pub_diag.publish(messages.diagnostic_array(sim.t_ns, [("arm_sim", level, text, values)]))
+
+    def _finish(self) -> None:
+        self._publish_diagnostics()
+        for pub in (self.pub_wrench, self.pub_joints, self.pub_clock, self.pub_pose, self.pub_surface, self.pub_diag):
+            pub.wait_for_all_acked(Duration(seconds=2.0))  # nothing published is lost at exit
+        self.get_logger().info(f"run complete: {self.sim.k} steps, {self.sim.misses} missed commands, "
+                               f"{self.sim.refused} refused")
+        self.finished = True
+
+
+def main(args=None) -> int:
+    return run_node(ArmSimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,122 @@
+"""The simulated arm as the graph sees it: step index, sim time, lockstep bookkeeping.
+
+`ArmSimulation` is what the arm_sim node and the core backend both run: it owns the plant
+state, publishes nothing itself, and turns a torque command (or its absence) into the next
+step. Sim time is step k times the integer period in nanoseconds.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from .environment import validate_fields
+from .model import JOINT_NAMES
+from .plant import Plant, PlantOutput, PlantParams, PlantState
+
+# The start pose of DESIGN §4 for the default surface x_e = 0.4 m (tool 5 mm short of it at
+# y = START_Y, z = START_Z, in TOOL_ROTATION), as solved by vuf_controller.ik; a test checks it
+# against the IK and the FK. Other surfaces get their start pose from the orchestrator.
+DEFAULT_INITIAL_POSITIONS: Tuple[float, ...] = (
+    -0.5642681888579317, 0.049798477193052415, 1.938838606551304, 0.0,
+    -1.2525525242315416, 2.5773244647318614)
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """How arm_sim runs (the plant itself is `PlantParams`)."""
+
+    dt: float = field(default=0.002, metadata={
+        "range": (1e-4, 0.1), "unit": "s", "description": "control period: sim time between published states",
+        "read_only": True})
+    duration: float = field(default=0.0, metadata={
+        "range": (0.0, 1e6), "unit": "s", "description": "sim time after which the run ends; 0 = run until stopped"})
+    mode: str = field(default="lockstep", metadata={
+        "choices": ("lockstep", "realtime"), "unit": "",
+        "description": "lockstep: wait for the torque answering each state; realtime: step on a wall timer",
+        "read_only": True})
+    command_timeout: float = field(default=1.0, metadata={
+        "range": (1e-3, 60.0), "unit": "s",
+        "description": "lockstep: wall time to wait for the torque of a step before a counted miss"})
+    wait_for_subscribers: int = field(default=0, metadata={
+        "range": (0, 100), "unit": "",
+        "description": "do not start before /ft_sensor/wrench and /joint_states each have this many subscribers "
+                       "and /joint_torque_cmd has a publisher"})
+    initial_positions: Tuple[float, ...] = field(default=DEFAULT_INITIAL_POSITIONS, metadata={
+        "range": (-2.0 * math.pi * 1.5, 2.0 * math.pi * 1.5), "unit": "rad",
+        "description": "joint angles at t = 0 (default: the start pose for x_e = 0.4 m)", "read_only": True})
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        validate_fields(self)
+        if len(self.initial_positions) != len(JOINT_NAMES):
+            raise ValueError(f"SimParams: initial_positions has {len(self.initial_positions)} values: "
+                             f"expected {len(JOINT_NAMES)}")
+
+
+@dataclass(frozen=True)
+class TorqueCheck:
+    ok: bool
+    tau: np.ndarray
+    reason: str
+
+
+def check_torque(names: Sequence[str], effort: Sequence[float]) -> TorqueCheck:
+    """A torque command is accepted only with our joint names in order, six finite values."""
+    zeros = np.zeros(len(JOINT_NAMES))
+    if list(names) != list(JOINT_NAMES):
+        return TorqueCheck(False, zeros, f"joint names {list(names)} != expected {list(JOINT_NAMES)}")
+    if len(effort) != len(JOINT_NAMES):
+        return TorqueCheck(False, zeros, f"effort has {len(effort)} values: expected {len(JOINT_NAMES)}")
+    tau = np.array(effort, dtype=float)
+    if not np.all(np.isfinite(tau)):
+        return TorqueCheck(False, zeros, f"non-finite torque {tau.tolist()}")
+    return TorqueCheck(True, tau, "")
+
+
+class ArmSimulation:
+    """The plant stepped once per control period, with the counts the diagnostics report."""
+
+    def __init__(self, plant_params: PlantParams, sim_params: SimParams, plant: Optional[Plant] = None) -> None:
+        self.plant = plant or Plant()
+        self.plant_params = plant_params
+        self.sim_params = sim_params
+        self.period_ns = int(round(sim_params.dt * 1e9))
+        self.k = 0
+        self.state: PlantState = self.plant.initial_state(np.array(sim_params.initial_positions), plant_params)
+        self.output: PlantOutput = self.plant.observe(self.state, plant_params)
+        self.last_tau = np.zeros(len(JOINT_NAMES))
+        self.misses = 0
+        self.refused = 0
+        self.last_refusal = ""
+
+    @property
+    def t_ns(self) -> int:
+        return self.k * self.period_ns
+
+    @property
+    def finished(self) -> bool:
+        duration = self.sim_params.duration
+        return duration > 0.0 and self.k >= int(round(duration * 1e9)) // self.period_ns
+
+    def advance(self, tau: Optional[np.ndarray], hold: bool = True) -> PlantOutput:
+        """Integrate one period with `tau`; None = the command did not come (a counted miss,
+        the last good torque is held). hold=False: use `tau` for this step only (a refusal)."""
+        if tau is None:
+            self.misses += 1
+            tau = self.last_tau
+        elif hold:
+            self.last_tau = tau
+        self.state, self.output = self.plant.step(self.state, tau, self.plant_params, self.sim_params.dt)
+        self.k += 1
+        return self.output
+
+    def refuse(self, reason: str) -> np.ndarray:
+        """A bad command: zero torque for this step, counted and remembered for diagnostics."""
+        self.refused += 1
+        self.last_refusal = reason
+        return np.zeros(len(JOINT_NAMES))
