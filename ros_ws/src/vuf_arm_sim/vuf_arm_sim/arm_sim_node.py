@@ -21,7 +21,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from vuf_msgs_py import messages, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
-from vuf_msgs_py.runtime import run_node
+from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
 
 from .environment import EnvironmentParams
 from .model import JOINT_NAMES
@@ -52,7 +52,13 @@ class ArmSimNode(Node):
         self.pub_diag = self._publisher(DiagnosticArray, topics.DIAGNOSTICS)
         self._publisher(String, topics.ROBOT_DESCRIPTION).publish(String(data=load_urdf_text()))
         # Subscriptions
-        self.create_subscription(JointState, topics.TORQUE_CMD, self._on_torque, qos_for(topics.TORQUE_CMD))
+        self.sub_torque = self.create_subscription(JointState, topics.TORQUE_CMD, self._on_torque,
+                                                   qos_for(topics.TORQUE_CMD))
+        self.gate = MatchGate(
+            {topics.WRENCH: self.pub_wrench, topics.JOINT_STATES: self.pub_joints, topics.CLOCK_TOPIC: self.pub_clock,
+             topics.EE_POSE: self.pub_pose, topics.SURFACE: self.pub_surface, topics.DIAGNOSTICS: self.pub_diag,
+             topics.TORQUE_CMD: self.sub_torque},
+            parse_match_requirements(self.sim.sim_params.wait_for_matches))
         # Timers
         self.awaiting = None  # stamp (ns) of the published state whose torque we wait for
         self.sent_at = 0.0
@@ -79,17 +85,11 @@ class ArmSimNode(Node):
         if "" in updated:
             self.sim.sim_params = self.params[""]
 
-    def _ready(self) -> bool:
-        need = self.sim.sim_params.wait_for_subscribers
-        return need == 0 or (self.pub_wrench.get_subscription_count() >= need
-                             and self.pub_joints.get_subscription_count() >= need
-                             and self.count_publishers(topics.TORQUE_CMD) >= 1)
-
     def _on_lockstep_timer(self) -> None:
         if self.finished:
             return
         if self.awaiting is None:
-            if self._ready():
+            if self.gate.ready():
                 self._publish_state()
         elif time.monotonic() - self.sent_at > self.sim.sim_params.command_timeout:
             self._step(None)
@@ -121,7 +121,7 @@ class ArmSimNode(Node):
             self._publish_state()
 
     def _on_realtime_tick(self) -> None:
-        if self.finished or not (self.started or self._ready()):
+        if self.finished or not (self.started or self.gate.ready()):
             return
         if not self.started:
             self.started = True

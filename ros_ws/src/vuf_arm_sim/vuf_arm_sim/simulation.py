@@ -40,10 +40,10 @@ class SimParams:
     command_timeout: float = field(default=1.0, metadata={
         "range": (1e-3, 60.0), "unit": "s",
         "description": "lockstep: wall time to wait for the torque of a step before a counted miss"})
-    wait_for_subscribers: int = field(default=0, metadata={
-        "range": (0, 100), "unit": "",
-        "description": "do not start before /ft_sensor/wrench and /joint_states each have this many subscribers "
-                       "and /joint_torque_cmd has a publisher"})
+    wait_for_matches: Tuple[str, ...] = field(default=("/joint_torque_cmd=1",), metadata={
+        "unit": "", "read_only": True,
+        "description": "do not start before these endpoints are matched: '/topic=n' means our publisher of "
+                       "/topic has n subscribers (our subscription: n publishers)"})
     initial_positions: Tuple[float, ...] = field(default=DEFAULT_INITIAL_POSITIONS, metadata={
         "range": (-2.0 * math.pi * 1.5, 2.0 * math.pi * 1.5), "unit": "rad",
         "description": "joint angles at t = 0 (default: the start pose for x_e = 0.4 m)", "read_only": True})

@@ -152,3 +152,19 @@ def wait_for_nodes(probe_node, executor, names: Sequence[str], timeout: float = 
 
     wait_until(seen, timeout, lambda: executor.spin_once(timeout_sec=0.05),
                f"nodes {sorted(wanted)} to appear in the graph")
+
+
+def stop_many(processes: Sequence[NodeProcess], sigint_timeout: float = 2.0,
+              sigterm_timeout: float = 0.5) -> List[StopResult]:
+    """Stop several processes at once (SIGINT to all, then SIGTERM, then SIGKILL to the rest),
+    so the total time is one timeout, not one per process; all are reaped."""
+    alive = [p for p in processes if p.popen.returncode is None]
+    for proc in alive:
+        proc.send(signal.SIGINT)
+    deadline = time.monotonic() + sigint_timeout
+    for proc in alive:
+        try:
+            proc.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+    return [proc.stop(sigint_timeout=0.0, sigterm_timeout=sigterm_timeout) for proc in alive]

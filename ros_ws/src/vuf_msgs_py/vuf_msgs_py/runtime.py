@@ -40,3 +40,37 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def parse_match_requirements(entries) -> dict:
+    """['/topic=2', ...] -> {'/topic': 2}; ValueError naming a malformed entry."""
+    out = {}
+    for entry in entries:
+        topic_name, sep, count = str(entry).partition("=")
+        if not sep or not topic_name.startswith("/") or not count.strip().isdigit():
+            raise ValueError(f"wait_for_matches entry {entry!r}: expected '/topic=count'")
+        out[topic_name] = int(count)
+    return out
+
+
+class MatchGate:
+    """Ready once each named publisher has >= n matched subscriptions (or each named
+    subscription >= n matched publishers). Lockstep nodes check it before their first
+    message, so nothing published at start-up goes to a reader that is not there yet."""
+
+    def __init__(self, endpoints: dict, requirements: dict) -> None:
+        unknown = sorted(set(requirements) - set(endpoints))
+        if unknown:
+            raise ValueError(f"wait_for_matches names {unknown}; this node's topics are {sorted(endpoints)}")
+        self._checks = [(endpoints[name], n) for name, n in requirements.items()]
+        self._open = not self._checks
+
+    def ready(self) -> bool:
+        if not self._open:
+            self._open = all(_matched(endpoint) >= n for endpoint, n in self._checks)
+        return self._open
+
+
+def _matched(endpoint) -> int:
+    count = getattr(endpoint, "get_subscription_count", None) or endpoint.get_publisher_count
+    return count()

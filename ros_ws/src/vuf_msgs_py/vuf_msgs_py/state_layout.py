@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Dict, Mapping, Sequence, Tuple
 
 IMPEDANCE_STATE_LABELS: Tuple[str, ...] = (
+    "t",  # sim time (s) of the wrench sample this state answers: the array has no header
     "d", "k", "delta_d", "delta_k", "alpha", "beta1", "beta2", "k_a", "y_m", "e", "ec",
     "delta_x", "delta_xd", "f", "f_r", "strategy_id",
     "guard_violations", "guard_active", "stale", "fault", "dropped",

@@ -1,0 +1,108 @@
+"""Force-tracking metrics of one run (DESIGN §7, ``metrics.json``).
+
+The caller adds scenario, strategy, backend, dt, duration_s, wall_time_s and real_time_factor;
+this module computes ``contact_time_s`` and the ``force`` block from the force trace f(t)
+(/ft_sensor/wrench force.x) and the desired force f_r. Undefined values (no contact, an empty
+window) are None (JSON null), never NaN.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, Dict, Mapping, Optional, Union
+
+import numpy as np
+
+ArrayLike = Union[float, np.ndarray, list]
+
+
+@dataclass(frozen=True)
+class MetricsParams:
+    error_window_delay_s: float = field(default=2.0, metadata={
+        "range": (0.0, 1e6), "unit": "s",
+        "description": "RMS and max errors are taken over t >= contact + this delay"})
+    steady_state_fraction: float = field(default=0.2, metadata={
+        "range": (1e-6, 1.0), "unit": "",
+        "description": "steady-state error is the mean of f_r - f over this last fraction of the run"})
+    settle_rel_tol: float = field(default=0.02, metadata={
+        "range": (0.0, 1.0), "unit": "",
+        "description": "settling band, relative part: |f_r - f| <= max(rel * |f_r|, abs)"})
+    settle_abs_tol_N: float = field(default=0.1, metadata={
+        "range": (0.0, 1e6), "unit": "N", "description": "settling band, absolute floor"})
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            lo, hi = f.metadata["range"]
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"{f.name}={value!r}: expected a number in [{lo}, {hi}] {f.metadata['unit']}")
+
+
+def _trace(series: Mapping[str, Any], f_r: ArrayLike):
+    if "t" not in series or "force" not in series:
+        raise KeyError(f"series needs 't' and 'force'; it has {sorted(series)}")
+    t = np.asarray(series["t"], dtype=float).ravel()
+    f = np.asarray(series["force"], dtype=float).ravel()
+    if t.shape != f.shape:
+        raise ValueError(f"'t' has {t.size} samples but 'force' has {f.size}")
+    ref = np.broadcast_to(np.asarray(f_r, dtype=float), t.shape) if np.ndim(f_r) == 0 else \
+        np.asarray(f_r, dtype=float).ravel()
+    if ref.shape != t.shape:
+        raise ValueError(f"f_r has {ref.size} samples but 't' has {t.size}: give a scalar or one per sample")
+    for name, values in (("t", t), ("force", f), ("f_r", ref)):
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"{name} holds {int(np.sum(~np.isfinite(values)))} non-finite values")
+    if t.size > 1 and np.any(np.diff(t) < 0):
+        raise ValueError("'t' is not sorted: metrics need samples in time order")
+    return t, f, ref
+
+
+def contact_time(t: np.ndarray, f: np.ndarray) -> Optional[float]:
+    """Time of the first sample with f > 0, None if the tool never touches."""
+    touching = np.flatnonzero(f > 0.0)
+    return float(t[touching[0]]) if touching.size else None
+
+
+def settling_time(t: np.ndarray, error: np.ndarray, band: np.ndarray, t_contact: float) -> Optional[float]:
+    """Time after contact from which |error| <= band holds to the end (None if never)."""
+    after = t >= t_contact
+    outside = np.flatnonzero(after & (np.abs(error) > band))
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last == t.size - 1:
+        return None
+    return float(t[last + 1] - t_contact)
+
+
+def _none_if_empty(values: np.ndarray, reduce) -> Optional[float]:
+    return float(reduce(values)) if values.size else None
+
+
+def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
+                    params: MetricsParams = MetricsParams()) -> Dict[str, Any]:
+    """``contact_time_s`` and the ``force`` block of metrics.json from series['t'], series['force'].
+
+    `f_r` is the desired force: a scalar, or one value per sample of series['t'].
+    """
+    t, f, ref = _trace(series, f_r)
+    error = ref - f
+    force: Dict[str, Any] = {"rms_error_N": None, "max_abs_error_N": None, "steady_state_error_N": None,
+                             "overshoot_N": None, "settling_time_s": None}
+    result: Dict[str, Any] = {"contact_time_s": None, "force": force, "samples": int(t.size)}
+    if t.size == 0:
+        return result
+    span = t[-1] - t[0]
+    last = t >= t[-1] - params.steady_state_fraction * span
+    force["steady_state_error_N"] = float(np.mean(error[last]))
+    force["final_force_N"] = float(np.mean(f[last]))
+    force["overshoot_N"] = max(0.0, float(np.max(f - ref)))
+    t_contact = contact_time(t, f)
+    result["contact_time_s"] = t_contact
+    if t_contact is None:
+        return result
+    window = error[t >= t_contact + params.error_window_delay_s]
+    force["rms_error_N"] = _none_if_empty(window, lambda e: np.sqrt(np.mean(e * e)))
+    force["max_abs_error_N"] = _none_if_empty(window, lambda e: np.max(np.abs(e)))
+    band = np.maximum(params.settle_rel_tol * np.abs(ref), params.settle_abs_tol_N)
+    force["settling_time_s"] = settling_time(t, error, band, t_contact)
+    return result

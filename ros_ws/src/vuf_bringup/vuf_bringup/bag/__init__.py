@@ -1,0 +1,10 @@
+"""rosbag2 bags of the graph: write (crash-safe MCAP + metadata.yaml), read, recover, info."""
+from .info import bag_info, format_bag_info
+from .reader import BagMessage, BagReader, bag_files, load_series, read_messages
+from .recover import RecoverReport, recover, recover_bag
+from .writer import BagWriter, WriterOptions
+
+__all__ = [
+    "BagMessage", "BagReader", "BagWriter", "RecoverReport", "WriterOptions", "bag_files", "bag_info",
+    "format_bag_info", "load_series", "read_messages", "recover", "recover_bag",
+]
