@@ -20,6 +20,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- From PyPI (no rosdep keys; the Dockerfile and requirements.lock install them):
+       mcap, mcap-ros2-support, rosbags, zstandard, lz4 -->
 
   <test_depend>python3-pytest</test_depend>
 

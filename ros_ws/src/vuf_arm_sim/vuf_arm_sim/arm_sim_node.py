@@ -91,6 +91,9 @@ class ArmSimNode(Node):
         if self.awaiting is None:
             if self.gate.ready():
                 self._publish_state()
+            elif self.sim.k == 0:
+                self.get_logger().info(f"waiting to start: {', '.join(self.gate.missing())}",
+                                       throttle_duration_sec=5.0)
         elif time.monotonic() - self.sent_at > self.sim.sim_params.command_timeout:
             self._step(None)
 

@@ -97,13 +97,15 @@ class NodeProcess:
             except ProcessLookupError:
                 pass
 
-    def stop(self, sigint_timeout: float = 3.0, sigterm_timeout: float = 2.0) -> StopResult:
-        """SIGINT, then SIGTERM, then SIGKILL; always reaps the process."""
+    def stop(self, sigint_timeout: float = 3.0, sigterm_timeout: float = 2.0,
+             interrupted: bool = False) -> StopResult:
+        """SIGINT, then SIGTERM, then SIGKILL; always reaps the process.
+        interrupted=True: SIGINT was already sent, go on from SIGTERM."""
         start = time.monotonic()
-        used = "exited"
-        for sig, timeout, label in ((signal.SIGINT, sigint_timeout, "SIGINT"),
-                                    (signal.SIGTERM, sigterm_timeout, "SIGTERM"),
-                                    (signal.SIGKILL, 5.0, "SIGKILL")):
+        used = "SIGINT" if interrupted else "exited"
+        steps = ((signal.SIGINT, sigint_timeout, "SIGINT"),
+                 (signal.SIGTERM, sigterm_timeout, "SIGTERM"), (signal.SIGKILL, 5.0, "SIGKILL"))
+        for sig, timeout, label in steps[1:] if interrupted else steps:
             if self.popen.poll() is not None:
                 break
             used = label
@@ -167,4 +169,4 @@ def stop_many(processes: Sequence[NodeProcess], sigint_timeout: float = 2.0,
             proc.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
             pass
-    return [proc.stop(sigint_timeout=0.0, sigterm_timeout=sigterm_timeout) for proc in alive]
+    return [proc.stop(sigterm_timeout=sigterm_timeout, interrupted=True) for proc in alive]

@@ -7,21 +7,37 @@ KeyboardInterrupt, both end the node quietly, and a node may end its own run by 
 """
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Callable, List, Optional
+
+
+def make_executor():
+    """The executor our nodes spin: rclpy's EventsExecutor (about twice as fast per message as
+    the SingleThreadedExecutor here, measured in docs/benchmarks.md), driven by spin_once so that
+    it returns on shutdown; VUF_EXECUTOR=single selects the SingleThreadedExecutor."""
+    import os
+
+    if os.environ.get("VUF_EXECUTOR", "events") == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor
+
+    return SingleThreadedExecutor()
 
 
 def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) -> int:
     import rclpy
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=sys.argv if args is None else args)
     node = None
     code = 0
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
@@ -33,6 +49,9 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     finally:
+        # A second Ctrl-C must not interrupt the clean-up (closing a bag, say); SIGTERM and
+        # SIGKILL still end a clean-up that hangs.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             close = getattr(node, "close", None)
             if callable(close):
@@ -62,13 +81,18 @@ class MatchGate:
         unknown = sorted(set(requirements) - set(endpoints))
         if unknown:
             raise ValueError(f"wait_for_matches names {unknown}; this node's topics are {sorted(endpoints)}")
-        self._checks = [(endpoints[name], n) for name, n in requirements.items()]
+        self._checks = [(name, endpoints[name], n) for name, n in requirements.items()]
         self._open = not self._checks
 
     def ready(self) -> bool:
         if not self._open:
-            self._open = all(_matched(endpoint) >= n for endpoint, n in self._checks)
+            self._open = all(_matched(endpoint) >= n for _name, endpoint, n in self._checks)
         return self._open
+
+    def missing(self) -> list:
+        """'/topic: 1 of 2 matched' for each requirement not met yet."""
+        return [f"{name}: {_matched(endpoint)} of {n} matched" for name, endpoint, n in self._checks
+                if _matched(endpoint) < n]
 
 
 def _matched(endpoint) -> int:

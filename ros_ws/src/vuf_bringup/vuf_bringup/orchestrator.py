@@ -1,0 +1,214 @@
+"""Run a scenario through the node graph: four processes, one isolated domain, one bag.
+
+Order: mcap_recorder, impedance_controller and ik_pid start first; arm_sim starts last and
+does not step before every endpoint of the chain is matched (its `wait_for_matches`), so no
+message of the run is published to a reader that is not there yet. arm_sim exits when the
+scenario's sim duration is done; the recorder is stopped once it holds every message, then
+the rest. If any node dies, the others are stopped within seconds and the run fails naming
+the node and the tail of its stderr.
+"""
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import random
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Optional
+
+import yaml
+
+from vuf_msgs_py import topics
+from vuf_arm_sim.model import TOOL_ROTATION
+from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
+from vuf_controller.ik import solve
+from vuf_controller.reference import reference_pose
+
+from .process import NodeProcess, executable_command, isolated_env, stop_many, wait_for_nodes
+from .scenario import Scenario, _section_values
+
+STEPPED_TOPICS = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
+                  topics.OFFSET, topics.IMPEDANCE_STATE, topics.REFERENCE_POSE, topics.TORQUE_CMD)
+NODES = ("mcap_recorder", "impedance_controller", "ik_pid", "arm_sim")
+
+
+class NodeDied(RuntimeError):
+    def __init__(self, node: str, code: Optional[int], stderr_tail: str) -> None:
+        super().__init__(f"node {node!r} died (exit code {code}) during the run; last stderr lines:\n{stderr_tail}")
+        self.node = node
+        self.code = code
+
+
+@dataclass
+class GraphRunResult:
+    bag_dir: Path
+    wall_time_s: float
+    steps: int
+    counts: Dict[str, int] = field(default_factory=dict)
+
+
+def initial_positions(scenario: Scenario) -> List[float]:
+    """Joint angles of the scenario's start pose (reference at t = 0), by the same IK ik_pid runs."""
+    p, R, _v = reference_pose(0.0, scenario.reference_params())
+    result = solve(p, R, DEFAULT_INITIAL_POSITIONS)
+    if not result.ok:
+        raise ValueError(f"scenario {scenario.name}: start pose {list(p)} is not reachable: {result.reason}")
+    return [float(v) for v in result.q]
+
+
+def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
+    """The ros__parameters of each node for this scenario (written as --params-file YAML)."""
+    run = scenario.run
+    matches = [f"{topics.WRENCH}=2", f"{topics.JOINT_STATES}=2", f"{topics.CLOCK_TOPIC}=3", f"{topics.EE_POSE}=1",
+               f"{topics.SURFACE}=1", f"{topics.DIAGNOSTICS}=1", f"{topics.TORQUE_CMD}=1"]
+    plant = _section_values(scenario.plant, "plant")
+    return {
+        "arm_sim": {"dt": run.dt, "duration": run.duration, "mode": run.mode, "wait_for_matches": matches,
+                    "initial_positions": initial_positions(scenario), "plant": plant,
+                    "environment": _section_values(scenario.environment, "environment"),
+                    "sensor": _section_values(scenario.sensor, "sensor")},
+        "impedance_controller": {"use_sim_time": True, "dt": run.dt,
+                                 **_section_values(scenario.controller, "controller"),
+                                 "wait_for_matches": [f"{topics.OFFSET}=2", f"{topics.IMPEDANCE_STATE}=1"]},
+        "ik_pid": {"use_sim_time": True, "dt": run.dt, "lockstep": run.mode == "lockstep",
+                   "reference": _section_values(scenario.reference_params(), "reference"),
+                   "pid": _section_values(scenario.pid, "pid"), "ik": _section_values(scenario.ik, "ik"),
+                   "wait_for_matches": [f"{topics.TORQUE_CMD}=1", f"{topics.REFERENCE_POSE}=1"]},
+        "mcap_recorder": {"output": str(bag_dir)},
+    }
+
+
+def write_params_files(params: Dict[str, Dict], folder: Path) -> Dict[str, Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    for node, values in params.items():
+        path = folder / f"{node}.yaml"
+        path.write_text(yaml.safe_dump({node: {"ros__parameters": values}}, sort_keys=False))
+        paths[node] = path
+    return paths
+
+
+def lock_domain() -> tuple:
+    """An exclusive lock on a free ROS domain id, so parallel runs never share a graph."""
+    ids = list(range(1, 101))
+    random.shuffle(ids)
+    for domain_id in ids:
+        handle = open(f"/tmp/vuf-ros-domain-{domain_id}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return domain_id, handle
+        except OSError:
+            handle.close()
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100")
+
+
+class GraphRun:
+    """One scenario through the real node graph."""
+
+    def __init__(self, scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None,
+                 domain_id: Optional[int] = None) -> None:
+        self.scenario = scenario
+        self.out_dir = Path(out_dir)
+        self.bag_dir = self.out_dir / "bag"
+        self.progress = progress
+        self.domain_id = domain_id
+        self.processes: Dict[str, NodeProcess] = {}
+
+    def run(self) -> GraphRunResult:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        lock = None
+        if self.domain_id is None:
+            self.domain_id, lock = lock_domain()
+        env = isolated_env(self.domain_id)
+        params = write_params_files(node_parameters(self.scenario, self.bag_dir), self.out_dir / "params")
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=self.domain_id)
+        probe = rclpy.create_node("vuf_orchestrator", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(probe)
+        start = time.monotonic()
+        try:
+            self._start(env, params, probe, executor, ("mcap_recorder", "impedance_controller", "ik_pid"))
+            self._start(env, params, probe, executor, ("arm_sim",))
+            self._wait_for_arm_sim(probe, executor)
+            counts = self._drain_recorder(probe, executor)
+            self._stop_all()
+            wall = time.monotonic() - start
+            return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts)
+        finally:
+            self._stop_all()
+            executor.shutdown()
+            probe.destroy_node()
+            context.try_shutdown()
+            if lock is not None:
+                lock.close()
+
+    def _start(self, env, params, probe, executor, names) -> None:
+        for name in names:
+            cmd = executable_command(name) + ["--ros-args", "--params-file", str(params[name])]
+            self.processes[name] = NodeProcess(name, cmd, env)
+        wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()))
+
+    def _check_alive(self, allow_finished: str = "") -> None:
+        for name, proc in self.processes.items():
+            code = proc.poll()
+            if code is not None and not (name == allow_finished and code == 0):
+                tail = proc.stderr_tail()
+                self._stop_all()
+                raise NodeDied(name, code, tail)
+
+    def _wait_for_arm_sim(self, probe, executor) -> None:
+        from rosgraph_msgs.msg import Clock
+        from vuf_msgs_py.qos import qos_for
+
+        latest = [0.0]
+
+        def on_clock(msg) -> None:
+            latest[0] = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+        sub = probe.create_subscription(Clock, topics.CLOCK_TOPIC, on_clock, qos_for(topics.CLOCK_TOPIC))
+        arm = self.processes["arm_sim"]
+        last_report = 0.0
+        while arm.poll() is None:
+            self._check_alive()
+            executor.spin_once(timeout_sec=0.05)
+            if self.progress and time.monotonic() - last_report > 0.2:
+                self.progress(latest[0])
+                last_report = time.monotonic()
+        self._check_alive(allow_finished="arm_sim")
+        probe.destroy_subscription(sub)
+        if self.progress:
+            self.progress(self.scenario.run.duration)
+
+    def _drain_recorder(self, probe, executor, timeout: float = 20.0) -> Dict[str, int]:
+        """Wait until the recorder holds every stepped message, then stop it (closing the bag)."""
+        from std_srvs.srv import Trigger
+
+        client = probe.create_client(Trigger, "/mcap_recorder/stats")
+        expected = self.scenario.steps
+        deadline = time.monotonic() + timeout
+        counts: Dict[str, int] = {}
+        while time.monotonic() < deadline:
+            self._check_alive(allow_finished="arm_sim")
+            if not client.wait_for_service(timeout_sec=1.0):
+                continue
+            future = client.call_async(Trigger.Request())
+            while not future.done() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            if future.done() and future.result() is not None:
+                counts = json.loads(future.result().message)["counts"]
+                if all(counts.get(t, 0) >= expected for t in STEPPED_TOPICS):
+                    break
+            time.sleep(0.05)  # poll interval of a status query, not a synchronisation
+        probe.destroy_client(client)
+        result = self.processes["mcap_recorder"].stop()
+        if result.returncode != 0:
+            raise NodeDied("mcap_recorder", result.returncode, self.processes["mcap_recorder"].stderr_tail())
+        return counts
+
+    def _stop_all(self) -> None:
+        stop_many([p for p in self.processes.values() if p.popen.returncode is None])
