@@ -47,12 +47,12 @@ def ros_domain(monkeypatch) -> Iterator[int]:
 def ros_probe(ros_domain):
     """(context, node, executor) in this test's domain; shut down afterwards."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain)
     node = rclpy.create_node("vuf_test_probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = EventsExecutor(context=context)
     executor.add_node(node)
     try:
         yield context, node, executor

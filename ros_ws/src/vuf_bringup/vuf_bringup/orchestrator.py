@@ -118,7 +118,7 @@ class GraphRun:
 
     def run(self) -> GraphRunResult:
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
 
         lock = None
         if self.domain_id is None:
@@ -128,7 +128,7 @@ class GraphRun:
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=self.domain_id)
         probe = rclpy.create_node("vuf_orchestrator", context=context)
-        executor = SingleThreadedExecutor(context=context)
+        executor = EventsExecutor(context=context)
         executor.add_node(probe)
         start = time.monotonic()
         try:

@@ -21,7 +21,7 @@ class QoSSpec:
     history: str = "keep_last"
 
 
-RELIABLE = QoSSpec(depth=100)
+RELIABLE = QoSSpec(depth=1000)  # lockstep bursts never overrun a slower reader
 CLOCK = QoSSpec(depth=1, reliability="best_effort")
 LATCHED = QoSSpec(depth=1, durability="transient_local")
 
