@@ -87,11 +87,13 @@ def _fmt(value: Any) -> str:
     return f"`{value!r}`"
 
 
-def markdown_table(groups: Iterable[Tuple[str, Any]]) -> str:
-    """A markdown table documenting the parameters of (group prefix, dataclass instance) pairs."""
+def markdown_table(groups: Iterable[Tuple]) -> str:
+    """A markdown table documenting the parameters of (prefix, dataclass instance) pairs
+    (or (key, prefix, dataclass) triples, as ParameterBinding takes them)."""
     lines = ["| name | type | default | range / choices | unit | description |",
              "|---|---|---|---|---|---|"]
-    for group, params in groups:
+    for entry in groups:
+        group, params = entry[-2], entry[-1]
         for s in specs(group, params):
             if s.range is not None:
                 allowed = f"{s.range[0]:g} .. {s.range[1]:g}"
@@ -125,8 +127,9 @@ def coerce(params: Any, changes: Mapping[str, Any]) -> Any:
 class ParameterBinding:
     """Declares parameter groups on a node and keeps a validated dataclass per group.
 
-    ``binding[group]`` is the current dataclass of that group; a rejected change leaves it as
-    it was and the parameter client gets the reason."""
+    Groups are (prefix, dataclass) or (key, prefix, dataclass) when two dataclasses share a
+    prefix. ``binding[key]`` is the current dataclass of that group; a rejected change leaves
+    it as it was and the parameter client gets the reason."""
 
     def __init__(self, node, groups: Sequence[Tuple[str, Any]], overrides_from_ros: bool = True) -> None:
         from rcl_interfaces.msg import SetParametersResult
@@ -135,11 +138,14 @@ class ParameterBinding:
         self._result = SetParametersResult
         self._groups: Dict[str, Any] = {}
         self._specs: Dict[str, Tuple[str, str, ParamSpec]] = {}
-        for group, params in groups:
-            for s in specs(group, params):
-                field_name = s.name[len(group) + 1:] if group else s.name
-                self._specs[s.name] = (group, field_name, s)
-            self._groups[group] = params
+        for entry in groups:
+            key, prefix, params = entry if len(entry) == 3 else (entry[0], entry[0], entry[1])
+            for s in specs(prefix, params):
+                field_name = s.name[len(prefix) + 1:] if prefix else s.name
+                if s.name in self._specs:
+                    raise ValueError(f"parameter {s.name!r} declared twice")
+                self._specs[s.name] = (key, field_name, s)
+            self._groups[key] = params
         self.listeners: List[Any] = []
         self._declare()
         node.add_on_set_parameters_callback(self._on_set)

@@ -10,8 +10,8 @@ from typing import Dict, Mapping, Sequence, Tuple
 IMPEDANCE_STATE_LABELS: Tuple[str, ...] = (
     "t",  # sim time (s) of the wrench sample this state answers: the array has no header
     "d", "k", "delta_d", "delta_k", "alpha", "beta1", "beta2", "k_a", "y_m", "e", "ec",
-    "delta_x", "delta_xd", "f", "f_r", "strategy_id",
-    "guard_violations", "guard_active", "stale", "fault", "dropped",
+    "delta_x", "delta_xd", "f", "f_r", "f_dot", "u", "s", "k_sw", "strategy_id",
+    "guard_violations", "guard_active", "input_ok", "stale", "fault", "dropped",
 )
 STRATEGY_IDS: Dict[str, int] = {"constant": 0, "vuf_mraic": 1, "ftsmc": 2}
 

@@ -1,0 +1,95 @@
+"""Benchmark of the inner loop's own work: one IK call and one joint-PID step.
+
+IK: `ik.solve(p, R, q_current)` (closed form, joint ranges, nearest-solution selection and the
+FK residual check) on the commanded poses of the default 25 s run, q_current = the previous
+solution, as the ik_pid node calls it. PID: `pid.step` with numpy inputs as the node has
+them. Budget (DESIGN §10, issue): IK <= 20 us, PID <= 5 us of a <= 100 us closed-loop step.
+
+Prints one JSON line: medians (and 90th percentiles) over batches of the mean per-call time.
+
+    python bench/bench_ik.py
+"""
+from __future__ import annotations
+
+import json
+import math
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from vuf_controller import ik, pid
+from vuf_controller.reference import ReferenceParams, commanded_pose
+
+BATCH = 100
+BATCHES = 200
+
+
+def _per_call_us(fn, args_list) -> dict:
+    """Median and p90 over batches of the mean time of one call (us)."""
+    n = len(args_list)
+    for args in args_list[:BATCH]:  # warm-up
+        fn(*args)
+    means = []
+    for b in range(BATCHES):
+        chunk = [args_list[(b * BATCH + i) % n] for i in range(BATCH)]
+        t0 = time.perf_counter_ns()
+        for args in chunk:
+            fn(*args)
+        means.append((time.perf_counter_ns() - t0) / BATCH / 1e3)
+    means.sort()
+    return {"median_us": round(statistics.median(means), 2),
+            "p90_us": round(means[int(0.9 * len(means))], 2)}
+
+
+def _task_path(n: int):
+    """(p, R, q_previous) along the default run with a smooth impedance offset."""
+    ref = ReferenceParams()
+    q_prev = np.array(ik.solve(*commanded_pose(0.0, 0.0, ref), np.zeros(6)).q)
+    out = []
+    for k in range(n):
+        t = 25.0 * k / n
+        p, R = commanded_pose(t, 0.01 * (1.0 - math.cos(t)), ref)
+        out.append((p, R, q_prev))
+        res = ik.solve(p, R, q_prev)
+        assert res.ok, res.reason
+        q_prev = np.array(res.q)
+    return out
+
+
+def main() -> None:
+    path = _task_path(2000)
+    solver = ik.DEFAULT_IK
+    ik_solve = _per_call_us(solver.solve, path)
+    ik_all = _per_call_us(solver.solve_all, [(p, R) for p, R, _ in path])
+    fk = _per_call_us(solver.fk, [(q,) for _, _, q in path])
+
+    params = pid.PIDParams()
+    rng = np.random.default_rng(0)
+    samples = []
+    for _, _, q in path:
+        samples.append((q + rng.normal(0, 1e-4, 6), rng.normal(0, 1e-2, 6), q,
+                        rng.normal(0, 1e-2, 6), np.array([0.0, 15.0, -22.0, 0.0, 0.0, 0.0])))
+    state = pid.PIDState()
+    inputs = [(state, pid.PIDInputs(*s), params, 0.002) for s in samples]
+    pid_step = _per_call_us(pid.step, inputs)
+    pid_with_inputs = _per_call_us(
+        lambda s: pid.step(state, pid.PIDInputs(*s), params, 0.002), [(s,) for s in samples])
+
+    print(json.dumps({
+        "bench": "bench_ik",
+        "ik_solve": ik_solve,
+        "ik_solve_all": ik_all,
+        "fk": fk,
+        "pid_step": pid_step,
+        "pid_inputs_and_step": pid_with_inputs,
+        "budget_us": {"ik": 20.0, "pid": 5.0},
+        "calls_per_figure": BATCH * BATCHES,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+    }))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,104 @@
+"""The core backend: the graph's three stages stepped in one process, no ROS graph.
+
+The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop`), fed with
+the same numbers the nodes read from their messages, and every message built by the same
+`vuf_msgs_py.messages` functions and written to the same kind of bag: the analysis tools
+cannot tell the backends apart, and the force traces are equal sample for sample.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Dict, Optional
+
+import numpy as np
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from vuf_arm_sim.model import JOINT_NAMES
+from vuf_arm_sim.simulation import ArmSimulation, SimParams
+from vuf_arm_sim.urdf import load_urdf_text
+from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
+from vuf_controller.outer_loop import ImpedanceStage
+from vuf_msgs_py import messages, state_layout, topics
+
+from .bag.writer import BagWriter
+from .orchestrator import initial_positions
+from .scenario import Scenario
+
+DIAGNOSTICS_EVERY_S = 1.0
+
+
+@dataclass
+class CoreRunResult:
+    bag_dir: Path
+    wall_time_s: float
+    steps: int
+    counts: Dict[str, int]
+
+
+def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None) -> CoreRunResult:
+    run = scenario.run
+    sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
+                                                           initial_positions=tuple(initial_positions(scenario))))
+    stage = ImpedanceStage(scenario.controller)
+    inner = InnerLoop(sim.plant.dynamics)
+    inner_params = InnerLoopParams(scenario.reference_params(), scenario.pid, scenario.ik)
+    inner_state = InnerLoopState()
+    bag_dir = Path(out_dir) / "bag"
+    writer = BagWriter(bag_dir)
+    writer.add_graph_topics()
+    write = _writer(writer)
+    write(topics.ROBOT_DESCRIPTION, String(data=load_urdf_text()), 0)
+    diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
+    start = time.monotonic()
+    last_report = 0.0
+    try:
+        while not sim.finished:
+            t_ns, out = sim.t_ns, sim.output
+            # arm_sim: the state of step k (same order as the node publishes it)
+            wrench = messages.wrench(t_ns, out.wrench[:3], out.wrench[3:])
+            write(topics.WRENCH, wrench, t_ns)
+            joints = messages.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau)
+            write(topics.JOINT_STATES, joints, t_ns)
+            write(topics.CLOCK_TOPIC, messages.clock(t_ns), t_ns)
+            write(topics.EE_POSE, messages.pose(t_ns, out.tool_position, out.tool_rotation), t_ns)
+            p = out.tool_position
+            write(topics.SURFACE, messages.point(t_ns, (out.x_e, p[1], p[2])), t_ns)
+            if sim.k % diag_every == 0:
+                write(topics.DIAGNOSTICS, _diagnostics(sim), t_ns)
+            # impedance_controller: the wrench → offset and state
+            values = stage.step(messages.seconds(t_ns), wrench.wrench.force.x, run.dt)
+            write(topics.OFFSET, messages.vector3(t_ns, (values["delta_x"], 0.0, 0.0)), t_ns)
+            write(topics.IMPEDANCE_STATE, state_layout.to_message(values), t_ns)
+            # ik_pid: joint state + offset → torque
+            inputs = InnerLoopInputs(messages.seconds(t_ns), list(joints.position), list(joints.velocity),
+                                     values["delta_x"])
+            inner_state, io = inner.step(inner_state, inputs, inner_params, run.dt)
+            torque = messages.joint_state(t_ns, JOINT_NAMES, effort=io.tau)
+            write(topics.TORQUE_CMD, torque, t_ns)
+            write(topics.REFERENCE_POSE, messages.pose(t_ns, io.p_ref, io.R_ref), t_ns)
+            # arm_sim: integrate with the command, as received
+            sim.advance(np.array(torque.effort, dtype=float))
+            if progress and time.monotonic() - last_report > 0.2:
+                progress(messages.seconds(sim.t_ns))
+                last_report = time.monotonic()
+        write(topics.DIAGNOSTICS, _diagnostics(sim), sim.t_ns)
+    finally:
+        writer.close()
+    if progress:
+        progress(run.duration)
+    return CoreRunResult(bag_dir, time.monotonic() - start, sim.k, writer.counts)
+
+
+def _writer(writer: BagWriter):
+    def write(topic: str, msg, t_ns: int) -> None:
+        writer.write(topic, serialize_message(msg), t_ns)
+    return write
+
+
+def _diagnostics(sim: ArmSimulation):
+    values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
+              "refused_commands": sim.refused, "in_contact": bool(sim.output.in_contact), "mode": "core", "in_time": 0}
+    return messages.diagnostic_array(sim.t_ns, [("arm_sim", 0, "ok", values)])

@@ -1,0 +1,118 @@
+"""One run, end to end: scenario → backend (core or ros) → bag → metrics.json and figures.
+
+`vuf run`, `vuf compare` and `vuf paper` all go through `run_scenario`.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Dict, Optional
+
+import yaml
+
+from .analysis.figures import run_figures
+from .analysis.metrics import compute_metrics
+from .bag.reader import load_series
+from .scenario import Scenario
+
+BACKENDS = ("core", "ros")
+
+
+@dataclass
+class RunOutcome:
+    scenario: Scenario
+    backend: str
+    out_dir: Path
+    bag_dir: Path
+    metrics: Dict[str, Any]
+    series: Dict[str, Any]
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr in sim seconds (quiet when stderr is not a terminal,
+    except for a line every 25 %)."""
+
+    def __init__(self, label: str, total_s: float, stream=None) -> None:
+        self.label, self.total, self.stream = label, max(total_s, 1e-9), stream or sys.stderr
+        self.start = time.monotonic()
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self._quarter = -1
+
+    def __call__(self, sim_s: float) -> None:
+        frac = min(1.0, max(0.0, sim_s / self.total))
+        wall = time.monotonic() - self.start
+        rtf = sim_s / wall if wall > 0 else 0.0
+        if self.tty:
+            bar = "#" * int(frac * 30)
+            self.stream.write(f"\r{self.label:<28} [{bar:<30}] {sim_s:6.2f}/{self.total:.2f} s sim  {rtf:5.1f}x real time")
+            if frac >= 1.0:
+                self.stream.write("\n")
+            self.stream.flush()
+        elif int(frac * 4) > self._quarter:
+            self._quarter = int(frac * 4)
+            self.stream.write(f"{self.label}: {frac * 100:3.0f} % ({sim_s:.2f}/{self.total:.2f} s sim, {rtf:.1f}x real time)\n")
+            self.stream.flush()
+
+
+def prepare_out_dir(out_dir: Path, overwrite: bool) -> Path:
+    out_dir = Path(out_dir)
+    if out_dir.exists() and any(out_dir.iterdir()):
+        if not overwrite:
+            raise FileExistsError(f"output directory {out_dir} is not empty; pass --overwrite to replace it")
+        shutil.rmtree(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return out_dir
+
+
+def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: bool = False,
+                 progress: Optional[Callable[[float], None]] = None, figures: bool = True) -> RunOutcome:
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}: expected one of {list(BACKENDS)}")
+    out_dir = prepare_out_dir(out_dir, overwrite)
+    (out_dir / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
+    if backend == "core":
+        from .core_backend import run_core
+
+        result = run_core(scenario, out_dir, progress)
+    else:
+        from .orchestrator import GraphRun
+
+        result = GraphRun(scenario, out_dir, progress).run()
+    series = load_series(result.bag_dir)
+    metrics = run_metrics(scenario, backend, series, result.wall_time_s)
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if figures:
+        run_figures(series, scenario.task.f_r, scenario.name, scenario.controller.strategy, out_dir)
+    return RunOutcome(scenario, backend, out_dir, result.bag_dir, metrics, series)
+
+
+def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_time_s: float) -> Dict[str, Any]:
+    computed = compute_metrics(series, scenario.task.f_r)
+    return {"scenario": scenario.name, "strategy": scenario.controller.strategy, "backend": backend,
+            "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
+            "real_time_factor": round(scenario.run.duration / wall_time_s, 3) if wall_time_s > 0 else None,
+            **computed}
+
+
+def summary(outcome: RunOutcome) -> str:
+    m, f = outcome.metrics, outcome.metrics["force"]
+
+    def num(v, unit="", fmt="{:.4f}"):
+        return "never" if v is None else fmt.format(v) + unit
+
+    lines = [f"scenario {m['scenario']}  strategy {m['strategy']}  backend {m['backend']}",
+             f"  {m['duration_s']:.2f} s sim in {m['wall_time_s']:.2f} s wall ({num(m['real_time_factor'], 'x', '{:.1f}')})",
+             f"  contact at            {num(m.get('contact_time_s'), ' s', '{:.3f}')}",
+             f"  steady-state error    {num(f['steady_state_error_N'], ' N')}",
+             f"  rms error (t>c+2s)    {num(f['rms_error_N'], ' N')}",
+             f"  max |error| (t>c+2s)  {num(f['max_abs_error_N'], ' N')}",
+             f"  overshoot             {num(f['overshoot_N'], ' N')}",
+             f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}')}",
+             f"  bag      {outcome.bag_dir}",
+             f"  metrics  {outcome.out_dir / 'metrics.json'}",
+             f"  figures  {', '.join(sorted(p.name for p in outcome.out_dir.glob('*.png')))}"]
+    return "\n".join(lines)

@@ -1,0 +1,222 @@
+"""Joint PID with gravity feed-forward: the inner loop of DESIGN §6 (paper Section 4, Fig. 12).
+
+    tau = G(q) + kp*e + ki*integral(e) + kd*(qd_des - qd),   e = q_des - q,
+    |tau_i| <= effort_limit_i
+
+G(q) is an input (the caller computes it, e.g. with `vuf_arm_sim.dynamics.ArmDynamics.gravity`).
+The derivative acts on the measured joint velocity (no differentiation of a noisy or stepping
+q_des: pass qd_des = 0 for pure derivative-on-measurement). Anti-windup: the integral stops
+growing while the output is saturated in the direction of the error (conditional integration)
+and ki*integral is clamped to ±integral_limit.
+
+Default gains (decentralised), joints 1-5: kp = J*OMEGA², kd = 2*ZETA*J*OMEGA, ki =
+kp*OMEGA/8, with J a nominal joint inertia: the geometric mean of the largest diagonal
+M_ii(q) and the largest effective inertia 1/(M(q)^-1)_ii over the task path
+(ArmDynamics.mass_matrix; the two differ by up to 3x because of the j1-j4 and j2-j3-j5
+coupling, and diagonal-only inertias with OMEGA = 80 make the sampled loop unstable). Joint 6
+is friction-dominated: its smooth Coulomb friction acts at rest as a damper of fc/v_s =
+2 N*m*s/rad on 0.0011 kg*m^2, so the inertia rule (kp = 4) would leave a slow, poorly damped
+friction-integral mode (1.7 s period); J6_GAINS are placed on the loop (kd + b) s^2 + kp s +
+ki instead (zeta ~ 0.9 at rest). Linearised MIMO plant, zero-order hold at dt = 2 ms: gain
+margin 2.2 (all gains scaled together) at every task-path pose. On vuf_arm_sim.plant the
+static tool compliance of the proportional action along x is <= 0.33 mm/N over the task path
+(`static_compliance`); the integral removes it in ~0.3 s.
+
+Non-finite inputs never reach the torque: a bad q or qd holds the last torque, a bad q_des or
+qd_des holds the last good target with qd_des = 0 (hold with damping), a bad G holds the last
+good G; `PIDOutput.fault` says which.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from vuf_arm_sim.model import DEFAULT_ARM
+
+N_JOINTS = 6
+OMEGA = 60.0  # rad/s, nominal closed-loop bandwidth of every joint
+ZETA = 0.7  # nominal damping ratio
+NOMINAL_INERTIA = (0.56, 0.85, 1.0, 0.12, 0.16, 0.0011)  # kg*m^2, see the module docstring
+J6_GAINS = (40.0, 200.0, 0.2)  # kp, ki, kd of joint 6 (friction-dominated, see above)
+
+Vector = Tuple[float, ...]
+
+
+def _meta(lo: float, hi: float, unit: str, description: str) -> dict:
+    return {"range": (lo, hi), "unit": unit, "description": description}
+
+
+def _gains() -> Tuple[Vector, Vector, Vector]:
+    kp = tuple(round(j * OMEGA * OMEGA, 6) for j in NOMINAL_INERTIA)
+    kd = tuple(round(2.0 * ZETA * j * OMEGA, 6) for j in NOMINAL_INERTIA)
+    ki = tuple(round(p * OMEGA / 8.0, 6) for p in kp)
+    kp6, ki6, kd6 = J6_GAINS
+    return kp[:5] + (kp6,), ki[:5] + (ki6,), kd[:5] + (kd6,)
+
+
+_KP, _KI, _KD = _gains()
+
+
+@dataclass(frozen=True)
+class PIDParams:
+    """Per-joint gains and limits (6 values each)."""
+
+    kp: Vector = field(default=_KP, metadata=_meta(
+        0.0, 1e6, "N*m/rad", "proportional gain per joint"))
+    ki: Vector = field(default=_KI, metadata=_meta(
+        0.0, 1e7, "N*m/(rad*s)", "integral gain per joint"))
+    kd: Vector = field(default=_KD, metadata=_meta(
+        0.0, 1e4, "N*m*s/rad", "derivative gain per joint (on qd_des - qd)"))
+    integral_limit: Vector = field(
+        default=tuple(0.2 * float(e) for e in DEFAULT_ARM.effort_limits),
+        metadata=_meta(0.0, 1e4, "N*m", "bound on |ki*integral| per joint (anti-windup)"))
+    effort_limit: Vector = field(
+        default=tuple(float(e) for e in DEFAULT_ARM.effort_limits),
+        metadata=_meta(0.0, 1e4, "N*m", "torque limit per joint (|tau| <= limit)"))
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            lo, hi = f.metadata["range"]
+            values = getattr(self, f.name)
+            try:
+                values = tuple(float(v) for v in values)
+            except (TypeError, ValueError):
+                raise ValueError(f"PIDParams.{f.name}={values!r}: expected {N_JOINTS} numbers")
+            if len(values) != N_JOINTS or not all(math.isfinite(v) and lo <= v <= hi
+                                                  for v in values):
+                raise ValueError(f"PIDParams.{f.name}={getattr(self, f.name)!r}: expected "
+                                 f"{N_JOINTS} finite values in [{lo}, {hi}] {f.metadata['unit']}")
+            object.__setattr__(self, f.name, values)
+        # per joint (kp, ki, kd, integral bound in rad*s, effort limit) for the hot loop
+        rows = tuple((p, i, d, (lim / i if i > 0.0 else 0.0), e) for p, i, d, lim, e in zip(
+            self.kp, self.ki, self.kd, self.integral_limit, self.effort_limit))
+        object.__setattr__(self, "rows", rows)
+
+
+@dataclass(slots=True)
+class PIDState:
+    """Integral of the joint error and the last good values held on bad input.
+
+    `step` returns a new state and never changes the one it was given (not frozen only
+    because frozen dataclasses cost ~1 us more to build, a fifth of the step budget).
+    """
+
+    integral: Vector = (0.0,) * N_JOINTS  # rad*s
+    q_des: Optional[Vector] = None  # last good target (None before the first)
+    tau_g: Vector = (0.0,) * N_JOINTS  # N*m, last good gravity torque
+    tau: Vector = (0.0,) * N_JOINTS  # N*m, last output
+
+
+@dataclass(frozen=True)
+class PIDInputs:
+    """One sample: measured q (rad), qd (rad/s); target q_des, qd_des; gravity tau_g (N*m)."""
+
+    q: Sequence[float]
+    qd: Sequence[float]
+    q_des: Sequence[float]
+    qd_des: Sequence[float]
+    tau_g: Sequence[float]
+
+
+@dataclass(slots=True)
+class PIDOutput:
+    """Joint torques (N*m, within the limits), which joints saturated, and why inputs were
+    replaced ("" when all were good)."""
+
+    tau: Vector
+    saturated: Tuple[bool, ...]
+    fault: str = ""
+
+
+_NOT_SAT = (False,) * N_JOINTS
+
+
+def _vec(x) -> Optional[list]:
+    """x as a list of N_JOINTS finite floats, or None."""
+    try:
+        v = [float(e) for e in x]
+    except (TypeError, ValueError):
+        return None
+    return v if len(v) == N_JOINTS and all(math.isfinite(e) for e in v) else None
+
+
+def step(state: PIDState, inputs: PIDInputs, params: PIDParams, dt: float
+         ) -> Tuple[PIDState, PIDOutput]:
+    """One control period: torques for `inputs`, integral advanced by dt (s)."""
+    q, qd, q_des, qd_des, tau_g = inputs.q, inputs.qd, inputs.q_des, inputs.qd_des, inputs.tau_g
+    if type(q) is np.ndarray:
+        q = q.tolist()
+    if type(qd) is np.ndarray:
+        qd = qd.tolist()
+    if type(q_des) is np.ndarray:
+        q_des = q_des.tolist()
+    if type(qd_des) is np.ndarray:
+        qd_des = qd_des.tolist()
+    if type(tau_g) is np.ndarray:
+        tau_g = tau_g.tolist()
+    try:  # the usual case: every value finite (one sum), dt > 0, every length 6 (strict zip)
+        if math.isfinite(sum(q) + sum(qd) + sum(q_des) + sum(qd_des) + sum(tau_g) + dt) \
+                and dt > 0.0:
+            tau, sat, integral = _pid(q, qd, q_des, qd_des, tau_g, state.integral, params.rows,
+                                      dt)
+            return PIDState(integral, tuple(q_des), tuple(tau_g), tau), PIDOutput(tau, sat, "")
+    except (TypeError, ValueError):
+        pass
+    return _step_checked(state, inputs, params, dt)
+
+
+def _step_checked(state: PIDState, inputs: PIDInputs, params: PIDParams, dt
+                  ) -> Tuple[PIDState, PIDOutput]:
+    """`step` for inputs that failed the fast test: replace what is bad and say so."""
+    q, qd = _vec(inputs.q), _vec(inputs.qd)
+    if q is None or qd is None:
+        return state, PIDOutput(state.tau, _NOT_SAT, "non-finite or malformed q/qd: "
+                                "holding the last torque")
+    faults = []
+    q_des, qd_des = _vec(inputs.q_des), _vec(inputs.qd_des)
+    if q_des is None or qd_des is None:
+        q_des = list(state.q_des) if state.q_des is not None else q
+        qd_des = [0.0] * N_JOINTS
+        faults.append("non-finite or malformed q_des/qd_des: holding the last good target")
+    tau_g = _vec(inputs.tau_g)
+    if tau_g is None:
+        tau_g = state.tau_g
+        faults.append("non-finite or malformed tau_g: holding the last good gravity torque")
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
+        faults.append(f"dt={dt!r} is not a positive number: integral frozen")
+        dt = 0.0
+    tau, sat, integral = _pid(q, qd, q_des, qd_des, tau_g, state.integral, params.rows, dt)
+    return PIDState(integral, tuple(q_des), tuple(tau_g), tau), PIDOutput(tau, sat,
+                                                                          "; ".join(faults))
+
+
+def _pid(q, qd, q_des, qd_des, tau_g, integral, rows, dt: float):
+    """Per-joint law with conditional integration and clamped output (rows: PIDParams.rows)."""
+    tau, sat, new_int = [], [], []
+    for qi, qdi, qsi, qdsi, gi, acc0, (kp, ki, kd, bound, lim) in zip(
+            q, qd, q_des, qd_des, tau_g, integral, rows, strict=True):
+        e = qsi - qi
+        acc = acc0 + e * dt
+        acc = bound if acc > bound else (-bound if acc < -bound else acc)
+        u = gi + kp * e + ki * acc + kd * (qdsi - qdi)
+        if u > lim or u < -lim:
+            if (u > 0.0) == (e > 0.0):  # integrating would push further into the limit
+                acc = acc0
+            u = lim if u > 0.0 else -lim
+            sat.append(True)
+        else:
+            sat.append(False)
+        tau.append(u)
+        new_int.append(acc)
+    return tuple(tau), tuple(sat), tuple(new_int)
+
+
+def static_compliance(jacobian: np.ndarray, params: PIDParams = PIDParams()) -> np.ndarray:
+    """Tool compliance C = J_v Kp^-1 J_v^T (m/N) of the proportional action alone: the tool
+    deflection per newton before the integral acts (J_v: the 3x6 linear rows of the tool
+    Jacobian, e.g. ArmDynamics.tool_jacobian(q)[:3])."""
+    jv = np.asarray(jacobian, dtype=float)[:3]
+    return jv @ np.diag(1.0 / np.asarray(params.kp)) @ jv.T
