@@ -23,7 +23,8 @@ $(STAMP): requirements.lock $(PKG_FILES)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade 'pip>=24'
 	$(BIN)/python -m pip install --quiet -r requirements.lock
-	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PKGS),-e ros_ws/src/$(p))
+	# compat mode puts each package on sys.path, so a tests/<pkg> folder never shadows it
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat $(foreach p,$(PKGS),-e ros_ws/src/$(p))
 	$(BIN)/python -c "import rclpy, pinocchio, skfuzzy, rosbags, mcap_ros2; print('environment ready:', '$(VENV_ABS)')"
 	touch $@
 

@@ -58,10 +58,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return 130
-    except (ValueError, FileNotFoundError, KeyError, TimeoutError) as exc:
+    except (ValueError, FileNotFoundError, FileExistsError, KeyError, TimeoutError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"vuf {args.verb}: error: {message}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:  # a node died, a run failed: say which and why
+        print(f"vuf {args.verb}: failed: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -101,17 +101,17 @@ def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_t
 def summary(outcome: RunOutcome) -> str:
     m, f = outcome.metrics, outcome.metrics["force"]
 
-    def num(v, unit="", fmt="{:.4f}"):
-        return "never" if v is None else fmt.format(v) + unit
+    def num(v, unit="", fmt="{:.4f}", none="n/a (run too short)"):
+        return none if v is None else fmt.format(v) + unit
 
     lines = [f"scenario {m['scenario']}  strategy {m['strategy']}  backend {m['backend']}",
              f"  {m['duration_s']:.2f} s sim in {m['wall_time_s']:.2f} s wall ({num(m['real_time_factor'], 'x', '{:.1f}')})",
-             f"  contact at            {num(m.get('contact_time_s'), ' s', '{:.3f}')}",
+             f"  contact at            {num(m.get('contact_time_s'), ' s', '{:.3f}', 'never')}",
              f"  steady-state error    {num(f['steady_state_error_N'], ' N')}",
              f"  rms error (t>c+2s)    {num(f['rms_error_N'], ' N')}",
              f"  max |error| (t>c+2s)  {num(f['max_abs_error_N'], ' N')}",
              f"  overshoot             {num(f['overshoot_N'], ' N')}",
-             f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}')}",
+             f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}', 'never')}",
              f"  bag      {outcome.bag_dir}",
              f"  metrics  {outcome.out_dir / 'metrics.json'}",
              f"  figures  {', '.join(sorted(p.name for p in outcome.out_dir.glob('*.png')))}"]

@@ -27,7 +27,7 @@ class ImpedanceNodeParams:
     dt: float = field(default=0.002, metadata={
         "range": (1e-4, 0.1), "unit": "s", "description": "control period: time between wrench samples",
         "read_only": True})
-    wait_for_matches: Tuple[str, ...] = field(default=(), metadata={
+    wait_for_matches: Tuple[str, ...] = field(default=("/impedance/offset=1",), metadata={
         "description": "answer no sample before these endpoints are matched ('/topic=n')", "read_only": True})
 
 

@@ -23,6 +23,8 @@ def _kind(value: Any) -> str:
         return "double"
     if isinstance(value, str):
         return "string"
+    if isinstance(value, (tuple, list)) and not value:
+        raise TypeError("an empty array default has no ROS parameter type: give at least one element")
     if isinstance(value, (tuple, list)) and all(isinstance(v, float) for v in value):
         return "double_array"
     if isinstance(value, (tuple, list)) and all(isinstance(v, str) for v in value):

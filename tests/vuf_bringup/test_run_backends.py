@@ -1,0 +1,112 @@
+"""`vuf run`: the ros and core backends give the same bags; nothing the nodes publish is lost;
+the paper's incline numbers; a node that dies fails the run naming it."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from vuf_bringup import scenario as scenarios
+from vuf_bringup.bag.reader import BagReader, load_series
+from vuf_bringup.core_backend import run_core
+from vuf_bringup.orchestrator import STEPPED_TOPICS, GraphRun
+from vuf_bringup.runner import run_scenario
+from vuf_msgs_py import topics
+
+SHORT = 0.6  # s of sim time: contact (at ~0.08 s) and its transient
+VUF = str(Path(sys.executable).with_name("vuf"))
+
+
+def _expected_counts(steps: int, dt: float) -> dict:
+    every = int(round(1.0 / dt))
+    counts = {name: steps for name in STEPPED_TOPICS}
+    counts[topics.ROBOT_DESCRIPTION] = 1
+    counts[topics.DIAGNOSTICS] = len(range(0, steps, every)) + 1  # periodic + the final report
+    return counts
+
+
+@pytest.mark.parametrize("strategy", ["constant", "vuf_mraic", "ftsmc"])
+@pytest.mark.parametrize("name", scenarios.shipped())
+def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
+    sc = scenarios.load(name, strategy=strategy, duration=SHORT)
+    ros = GraphRun(sc, tmp_path / "ros", domain_id=ros_domain).run()
+    core = run_core(sc, tmp_path / "core")
+    a, b = load_series(ros.bag_dir), load_series(core.bag_dir)
+    assert len(a["force"]) == len(b["force"]) == sc.steps
+    assert np.array_equal(a["t"], b["t"])
+    assert np.max(np.abs(a["force"] - b["force"])) <= 1e-9
+    assert np.max(np.abs(a["force"])) > 0.1, "the short run must reach contact"
+    for key in ("offset_x", "d", "k", "ee_x", "x_e"):
+        assert len(a[key]) == len(b[key]) and np.max(np.abs(a[key] - b[key])) <= 1e-9, key
+    # rosbags (not our writer's library) reads the ros-backend bag: topics, types, counts
+    with AnyReader([ros.bag_dir]) as reader:
+        seen = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+    expected = _expected_counts(sc.steps, sc.run.dt)
+    assert set(seen) == set(topics.TOPICS)
+    for name_, (msgtype, count) in seen.items():
+        assert msgtype == topics.TOPICS[name_].type
+        assert count == expected[name_], f"{name_}: {count} recorded, {expected[name_]} published"
+
+
+def test_incline_paper_numbers(tmp_path):
+    """Constant impedance d = 350 settles at 6.8 +- 0.2 N (f_ss = f_r - d*x_e' = 5 + 1.8);
+    VUF-MRAIC reaches |steady-state error| <= 0.05 N (core backend: equal to ros, above)."""
+    constant = scenarios.load("incline", ["controller.d=350"], strategy="constant")
+    m = run_scenario(constant, "core", tmp_path / "constant", figures=False).metrics
+    f_final = constant.task.f_r - m["force"]["steady_state_error_N"]
+    assert abs(f_final - 6.8) <= 0.2, f"constant d=350 settles at {f_final:.3f} N"
+    vuf = scenarios.load("incline", strategy="vuf_mraic")
+    m = run_scenario(vuf, "core", tmp_path / "vuf", figures=False).metrics
+    assert abs(m["force"]["steady_state_error_N"]) <= 0.05, m["force"]
+    assert json.loads((tmp_path / "vuf" / "metrics.json").read_text())["strategy"] == "vuf_mraic"
+
+
+def _children(pid: int) -> dict:
+    out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    found = {}
+    for line in out.splitlines():
+        child, _, args = line.strip().partition(" ")
+        for node in ("arm_sim", "impedance_controller", "ik_pid", "mcap_recorder"):
+            if f"/{node} " in args or args.endswith(f"/{node}") or f"bin/{node}" in args:
+                found[node] = int(child)
+    return found
+
+
+@pytest.mark.parametrize("victim", ["arm_sim", "impedance_controller", "ik_pid", "mcap_recorder"])
+def test_killed_node_fails_the_run(victim, tmp_path, ros_domain):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([VUF, "run", "plane", "--duration", "120", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        deadline = time.monotonic() + 90.0
+        meta = out / "bag" / "metadata.yaml"
+        pids = {}
+        # running = all four nodes up and the recorder has flushed a first chunk
+        while time.monotonic() < deadline and not (len(pids) == 4 and meta.exists() and
+                                                   "message_count: 0\n" not in meta.read_text()):
+            assert proc.poll() is None, proc.communicate()
+            pids = _children(proc.pid)
+            time.sleep(0.1)  # polling the process table and a file, not synchronising messages
+        assert len(pids) == 4, pids
+        os.kill(pids[victim], signal.SIGKILL)
+        killed_at = time.monotonic()
+        _stdout, stderr = proc.communicate(timeout=30)
+        elapsed = time.monotonic() - killed_at
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode != 0
+    assert elapsed <= 3.0, f"vuf run took {elapsed:.2f} s to stop after {victim} died"
+    assert f"node '{victim}' died" in stderr, stderr[-2000:]
+    for node, pid in pids.items():  # every node was stopped and reaped
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    messages = list(BagReader(out / "bag").raw_messages())  # the bag written so far opens
+    assert len(messages) > 0
