@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from rosbags.highlevel import AnyReader
 
 from vuf_bringup import scenario as scenarios
@@ -67,6 +68,16 @@ def test_incline_paper_numbers(tmp_path):
     assert json.loads((tmp_path / "vuf" / "metrics.json").read_text())["strategy"] == "vuf_mraic"
 
 
+def _recorded(metadata: Path, topic: str) -> int:
+    if not metadata.exists():
+        return 0
+    info = yaml.safe_load(metadata.read_text()) or {}
+    for entry in info.get("rosbag2_bagfile_information", {}).get("topics_with_message_count", []):
+        if entry["topic_metadata"]["name"] == topic:
+            return int(entry["message_count"])
+    return 0
+
+
 def _children(pid: int) -> dict:
     out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True).stdout
     found = {}
@@ -87,9 +98,8 @@ def test_killed_node_fails_the_run(victim, tmp_path, ros_domain):
         deadline = time.monotonic() + 90.0
         meta = out / "bag" / "metadata.yaml"
         pids = {}
-        # running = all four nodes up and the recorder has flushed a first chunk
-        while time.monotonic() < deadline and not (len(pids) == 4 and meta.exists() and
-                                                   "message_count: 0\n" not in meta.read_text()):
+        # running = all four nodes up and the recorder has flushed a chunk of stepped messages
+        while time.monotonic() < deadline and not (len(pids) == 4 and _recorded(meta, topics.WRENCH) > 0):
             assert proc.poll() is None, proc.communicate()
             pids = _children(proc.pid)
             time.sleep(0.1)  # polling the process table and a file, not synchronising messages
