@@ -1,14 +1,22 @@
 """Build and read the graph's messages from plain numbers.
 
 The nodes and the core backend both build every message through these functions, so both
-backends write the same bytes. Sim time is an integer count of nanoseconds: step k of a run
-with period dt is stamped ``k * dt_ns``; seconds are derived from it in one place
+backends write the same bytes (this module imports the message packages, not rclpy).
+Sim time is an integer count of nanoseconds: step k of a run with period dt is stamped ``k * dt_ns``; seconds are derived from it in one place
 (`seconds`), never accumulated as floats.
 """
 from __future__ import annotations
 
 import math
 from typing import Mapping, Sequence, Tuple
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternion, Vector3, Vector3Stamped,
+                               Wrench, WrenchStamped)
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from .topics import BASE_FRAME
 
@@ -28,7 +36,6 @@ def seconds(t_ns: int) -> float:
 
 
 def to_stamp(t_ns: int):
-    from builtin_interfaces.msg import Time
 
     return Time(sec=int(t_ns // NS_PER_S), nanosec=int(t_ns % NS_PER_S))
 
@@ -38,27 +45,23 @@ def stamp_ns(stamp) -> int:
 
 
 def header(t_ns: int, frame_id: str = BASE_FRAME):
-    from std_msgs.msg import Header
 
     return Header(stamp=to_stamp(t_ns), frame_id=frame_id)
 
 
 def clock(t_ns: int):
-    from rosgraph_msgs.msg import Clock
 
     return Clock(clock=to_stamp(t_ns))
 
 
 def joint_state(t_ns: int, names: Sequence[str], position: Sequence[float] = (),
                 velocity: Sequence[float] = (), effort: Sequence[float] = ()):
-    from sensor_msgs.msg import JointState
 
     return JointState(header=header(t_ns, ""), name=list(names), position=[float(v) for v in position],
                       velocity=[float(v) for v in velocity], effort=[float(v) for v in effort])
 
 
 def wrench(t_ns: int, force: Sequence[float], torque: Sequence[float] = (0.0, 0.0, 0.0)):
-    from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 
     return WrenchStamped(header=header(t_ns), wrench=Wrench(
         force=Vector3(x=float(force[0]), y=float(force[1]), z=float(force[2])),
@@ -89,7 +92,6 @@ def quaternion_from_matrix(r) -> Tuple[float, float, float, float]:
 
 
 def pose(t_ns: int, position: Sequence[float], rotation) -> object:
-    from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 
     x, y, z, w = quaternion_from_matrix(rotation)
     return PoseStamped(header=header(t_ns), pose=Pose(
@@ -98,13 +100,11 @@ def pose(t_ns: int, position: Sequence[float], rotation) -> object:
 
 
 def point(t_ns: int, p: Sequence[float]):
-    from geometry_msgs.msg import Point, PointStamped
 
     return PointStamped(header=header(t_ns), point=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
 
 
 def vector3(t_ns: int, v: Sequence[float]):
-    from geometry_msgs.msg import Vector3, Vector3Stamped
 
     return Vector3Stamped(header=header(t_ns), vector=Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])))
 
@@ -112,7 +112,6 @@ def vector3(t_ns: int, v: Sequence[float]):
 def diagnostic_array(t_ns: int, statuses: Sequence[Tuple[str, int, str, Mapping[str, object]]]):
     """DiagnosticArray from (name, level, message, key-values) tuples; level 0 OK, 1 WARN,
     2 ERROR, 3 STALE (diagnostic_msgs/DiagnosticStatus)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
     out = DiagnosticArray(header=header(t_ns, ""))
     for name, level, message, values in statuses:
