@@ -1,0 +1,146 @@
+"""Fuzzy terminal sliding-mode adaptive impedance control: a RECONSTRUCTION (DESIGN §5).
+
+The paper compares against its reference [15] without printing the law; this is the standard
+structure DESIGN §5 prescribes, not the original:
+
+    e = f_r - f,   sigma = integral of e dt          (from the first contact on; |sigma| bounded)
+    s = sigma + (1 / beta_s) |e|^(p/q) sign(e),      p/q = 5/3   (nonsingular terminal surface)
+    reaching law  s' = -k1 s - K_sw sat(s / phi)
+    =>  e'* = -(q beta_s / p) |e|^(1 - p/q) (e + k1 s + K_sw sat(s / phi))
+    command  x_c' = x_e'^ + (f_r' - e'*) / k_e^        (rough estimates k_e^, x_e'^, not the true ones)
+
+since f = k_e (x - x_e) gives e' = f_r' - k_e (x' - x_e').  |e|^(1 - p/q) = |e|^(-2/3) is
+singular at e = 0; it is held at e_eps^(-2/3) for |e| < e_eps (our choice).  x_c' is bounded by
+v_max and integrated into delta_x (commanded x = x_r + delta_x; x_r has no x motion here).
+
+K_sw in [0, K_max] adapts through a small Mamdani system on x1 = |s| / s_scale in [0, 1]
+(S, M, B) and x2 = s s' / sdot_scale in [-1, 1] (N, Z, P) with output rate in [-1, 1]:
+|s| B -> P;  s s' P -> P;  |s| S and s s' N or Z -> N;  |s| M and s s' N or Z -> Z.
+So a large |s| or a growing |s| raises K_sw, a small |s| lowers it against chattering:
+K_sw' = k_rate * K_max * rate.  The system is tabulated once (41 x 41, bilinear).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Callable, Tuple
+
+import numpy as np
+
+from .fuzzy import MamdaniSystem, Rule, Trapezoidal, Triangular, Variable
+
+P_OVER_Q = 5.0 / 3.0
+_TABLE_N = 41
+
+
+def k_sw_system() -> MamdaniSystem:
+    """The K_sw adaptation system (inputs s_abs, s_sdot; output rate)."""
+    inf = math.inf
+    x1 = Variable("s_abs", 0.0, 1.0, (("S", Trapezoidal(-inf, -inf, 0.0, 0.5)), ("M", Triangular(0.0, 0.5, 1.0)),
+                                      ("B", Trapezoidal(0.5, 1.0, inf, inf))))
+    three = (("N", Trapezoidal(-inf, -inf, -1.0, 0.0)), ("Z", Triangular(-1.0, 0.0, 1.0)),
+             ("P", Trapezoidal(0.0, 1.0, inf, inf)))
+    x2 = Variable("s_sdot", -1.0, 1.0, three)
+    out = Variable("rate", -1.0, 1.0, three)
+    rules = [Rule((("s_abs", "B"),), (("rate", "P"),)),
+             Rule((("s_sdot", "P"),), (("rate", "P"),))]
+    for size, level in (("S", "N"), ("M", "Z")):
+        for trend in ("N", "Z"):
+            rules.append(Rule((("s_abs", size), ("s_sdot", trend)), (("rate", level),)))
+    return MamdaniSystem([x1, x2], [out], rules, grid_points=201)
+
+
+@lru_cache(maxsize=1)
+def k_sw_rate() -> Callable[[float, float], float]:
+    """Bilinear interpolation of `k_sw_system` on a 41 x 41 table; inputs are clipped."""
+    a = np.linspace(0.0, 1.0, _TABLE_N)
+    b = np.linspace(-1.0, 1.0, _TABLE_N)
+    aa, bb = np.meshgrid(a, b, indexing="ij")
+    table = k_sw_system().evaluate(s_abs=aa, s_sdot=bb)["rate"]
+    rows = [list(r) + [r[-1]] for r in table.tolist()]
+    rows.append(rows[-1])
+    n1 = _TABLE_N - 1
+
+    def rate(x1: float, x2: float) -> float:
+        p = (0.0 if x1 < 0.0 else (1.0 if x1 > 1.0 else x1)) * n1
+        q = ((-1.0 if x2 < -1.0 else (1.0 if x2 > 1.0 else x2)) + 1.0) * 0.5 * n1
+        i, j = int(p), int(q)
+        s, t = p - i, q - j
+        r0, r1 = rows[i], rows[i + 1]
+        lo = r0[j] + (r1[j] - r0[j]) * s
+        hi = r0[j + 1] + (r1[j + 1] - r0[j + 1]) * s
+        return lo + (hi - lo) * t
+
+    return rate
+
+
+@dataclass(frozen=True)
+class FtsmcState:
+    sigma: float = 0.0
+    k_sw: float = 0.0
+    s_prev: float = 0.0
+    started: bool = False
+    touched: bool = False
+    delta_x: float = 0.0
+
+
+@dataclass(frozen=True)
+class FtsmcInputs:
+    f: float
+    f_r: float
+    f_r_dot: float = 0.0
+
+
+@dataclass(frozen=True)
+class FtsmcOutput:
+    delta_x: float
+    delta_xd: float
+    s: float
+    k_sw: float
+    e: float
+    edot_star: float
+
+
+def ftsmc_update(sigma: float, k_sw: float, s_prev: float, started: bool, touched: bool, delta_x: float,
+                 f: float, f_r: float, f_r_dot: float, params, dt: float) -> Tuple[float, ...]:
+    """Kernel: returns (sigma, k_sw, s, delta_x, delta_xd, e, edot_star, touched).
+
+    sigma starts integrating at the first contact (f > contact_force) and keeps integrating
+    if contact is lost (so a receding surface is chased), never before: no free-air windup.
+    """
+    e = f_r - f
+    touched = touched or f > params.contact_force
+    if touched:
+        lim = params.ftsmc_sigma_max
+        sigma += e * dt
+        sigma = -lim if sigma < -lim else (lim if sigma > lim else sigma)
+    ae = abs(e)
+    beta = params.ftsmc_beta
+    s = sigma + math.copysign(ae ** P_OVER_Q, e) / beta
+    s_dot = (s - s_prev) / dt if started else 0.0
+    k_max = params.ftsmc_k_max
+    k_sw += dt * params.ftsmc_k_rate * k_max * k_sw_rate()(abs(s) / params.ftsmc_s_scale,
+                                                           s * s_dot / params.ftsmc_sdot_scale)
+    k_sw = 0.0 if k_sw < 0.0 else (k_max if k_sw > k_max else k_sw)
+    eps = params.ftsmc_e_eps
+    gain = (ae if ae > eps else eps) ** (1.0 - P_OVER_Q)
+    ratio = s / params.ftsmc_phi
+    sat = -1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio)
+    edot_star = -(beta / P_OVER_Q) * gain * (e + params.ftsmc_k1 * s + k_sw * sat)
+    v = params.ftsmc_xe_dot_hat + (f_r_dot - edot_star) / params.ftsmc_k_e_hat
+    v_max = params.ftsmc_v_max
+    v = -v_max if v < -v_max else (v_max if v > v_max else v)
+    x = delta_x + dt * v
+    limit = params.delta_x_limit
+    if x > limit or x < -limit:
+        x, v = math.copysign(limit, x), 0.0
+    return sigma, k_sw, s, x, v, e, edot_star, touched
+
+
+def step(state: FtsmcState, inputs: FtsmcInputs, params, dt: float) -> Tuple[FtsmcState, FtsmcOutput]:
+    """FTSMC step on its own (the controller's `strategies.step` uses the same kernel)."""
+    sigma, k_sw, s, x, v, e, edot_star, touched = ftsmc_update(
+        state.sigma, state.k_sw, state.s_prev, state.started, state.touched, state.delta_x,
+        inputs.f, inputs.f_r, inputs.f_r_dot, params, dt)
+    return FtsmcState(sigma, k_sw, s, True, touched, x), FtsmcOutput(x, v, s, k_sw, e, edot_star)

@@ -1,0 +1,57 @@
+"""Position-based impedance filter (Eq. 1, Eq. 30) and the filtered force derivative.
+
+    m * ddx'' + d * ddx' + k * ddx = u - f,      commanded x = x_r + ddx
+
+ddx > 0 presses further into the surface (+x); u = f_r for constant impedance, u = k_a f_r
+with MRAC.  Discretised by backward Euler (unconditionally stable for any d, k >= 0, and the
+steady states are exact: d * ddx' = u - f for k = 0).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Tuple
+
+
+@dataclass(frozen=True)
+class ImpedanceState:
+    delta_x: float = 0.0
+    delta_xd: float = 0.0
+
+
+@dataclass(frozen=True)
+class ImpedanceInputs:
+    u: float
+    f: float
+    d: float
+    k: float
+
+
+def impedance_update(delta_x: float, delta_xd: float, u: float, f: float, m: float, d: float,
+                     k: float, dt: float, limit: float) -> Tuple[float, float]:
+    """One backward-Euler step of Eq. 30; |delta_x| is held within `limit`."""
+    v = (m * delta_xd + dt * (u - f - k * delta_x)) / (m + dt * (d + dt * k))
+    x = delta_x + dt * v
+    if x > limit:
+        x, v = limit, 0.0
+    elif x < -limit:
+        x, v = -limit, 0.0
+    return x, v
+
+
+def step(state: ImpedanceState, inputs: ImpedanceInputs, params, dt: float) -> Tuple[ImpedanceState, ImpedanceState]:
+    """Filter step; `params` provides m and delta_x_limit (d, k come with the inputs)."""
+    x, v = impedance_update(state.delta_x, state.delta_xd, inputs.u, inputs.f, params.m,
+                            inputs.d, inputs.k, dt, params.delta_x_limit)
+    new = ImpedanceState(x, v)
+    return new, new
+
+
+def derivative_update(f: float, f_filt: float, tau: float, dt: float) -> Tuple[float, float]:
+    """Filtered derivative s / (tau s + 1): returns (new low-pass state, df/dt estimate).
+
+    The estimate (f - z) / tau is the exact derivative of the low-pass z; z is advanced with the
+    exact discretisation of tau z' = f - z over dt.
+    """
+    f_dot = (f - f_filt) / tau
+    return f_filt + (1.0 - math.exp(-dt / tau)) * (f - f_filt), f_dot

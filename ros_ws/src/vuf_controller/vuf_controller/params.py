@@ -1,0 +1,165 @@
+"""ControllerParams: one dataclass for every impedance strategy (constant, vuf_mraic, ftsmc).
+
+Each field carries metadata {"range": (lo, hi), "description", "unit"} (and "choices" for
+strings); the impedance_controller node turns them into ParameterDescriptors.  Every choice the
+paper leaves open is a field here, with its default stated in the description.  `m`, `d`, `k`
+hold m, d0, k0 in every strategy.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Dict, Tuple
+
+from .rulebase import available_rule_bases, load_rule_base
+from .vuf import SIGMA_IN_DEFAULT, SIGMA_OUT_DEFAULT
+
+STRATEGIES: Tuple[str, ...] = ("constant", "vuf_mraic", "ftsmc")
+VUF_MODES: Tuple[str, ...] = ("offset", "integrate")
+GUARD_MODES: Tuple[str, ...] = ("off", "monitor", "enforce")
+BETA2_SOURCES: Tuple[str, ...] = ("ec", "e")
+
+
+def _p(default: Any, lo: float | None = None, hi: float | None = None, unit: str = "",
+       description: str = "", choices: Tuple[str, ...] | None = None) -> Any:
+    meta: Dict[str, Any] = {"description": description, "unit": unit}
+    if choices is not None:
+        meta["choices"] = choices
+    else:
+        meta["range"] = (lo, hi)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    # --- all strategies -------------------------------------------------------------------
+    strategy: str = _p("vuf_mraic", choices=STRATEGIES,
+                       description="impedance strategy; may change between steps (bumpless: "
+                                   "delta_x and its rate carry over)")
+    m: float = _p(2.0, 1e-3, 1e3, "kg", "impedance inertia m (Eq. 1 / Eq. 30)")
+    d: float = _p(40.0, 1e-3, 1e5, "N*s/m", "damping: d (constant) or d0 (vuf_mraic base value)")
+    k: float = _p(0.0, 0.0, 1e5, "N/m", "stiffness: k (constant) or k0 (vuf_mraic base value)")
+    f_r: float = _p(5.0, 0.0, 500.0, "N", "desired contact force, used when the inputs carry none")
+    fdot_tau: float = _p(0.01, 1e-4, 1.0, "s",
+                         "time constant of the filtered derivative df/dt = s/(tau s + 1) f (default 0.01 s)")
+    contact_force: float = _p(0.05, 0.0, 100.0, "N",
+                              "contact threshold: below it MRAC and the FTSMC integral do not "
+                              "adapt (anti-windup before contact; default 0.05 N)")
+    delta_x_limit: float = _p(0.5, 1e-4, 10.0, "m", "bound on |delta_x| (default 0.5 m)")
+    # --- vuf_mraic: FC1 / FC2 -------------------------------------------------------------
+    mode: str = _p("offset", choices=VUF_MODES,
+                   description="offset: d = d0 + delta_d, k = k0 + delta_k (Eq. 30, default); "
+                               "integrate: dd/dt = g_d delta_d, dk/dt = g_k delta_k")
+    rule_base: str = _p("table1", choices=available_rule_bases(),
+                        description="FC2 rule base: a shipped name (table1 = Table 1, default; prose = "
+                                    "rules 1-4) or a path to a YAML file")
+    grid_points: int = _p(1001, 11, 100001, "",
+                          "output grid points of the fuzzy centroids (default 1001)")
+    fc1_gain_e: float = _p(1.0, 0.0, 1e4, "1/N", "FC1 input gain: x1 = gain * |e|, clipped to [0, 6] (default 1)")
+    fc1_gain_ec: float = _p(0.1, 0.0, 1e4, "s/N",
+                            "FC1 input gain: x2 = gain * |ec|, clipped to [0, 6] (default 0.1)")
+    fc1_sigma_in: float = _p(SIGMA_IN_DEFAULT, 0.05, 10.0, "",
+                             "sigma of FC1's input Gaussians S, M, B at 0, 3, 6 (default 1.274: "
+                             "neighbours cross at 0.5)")
+    fc1_sigma_out: float = _p(SIGMA_OUT_DEFAULT, 0.01, 2.0, "",
+                              "sigma of FC1's output Gaussians at 0, 0.5, 1 (default 0.2123: cross at 0.5)")
+    alpha_floor: float = _p(0.05, 1e-4, 1.0, "", "floor of alpha = max(alpha1, alpha2) (default 0.05)")
+    omega: float = _p(0.01, 1e-6, 100.0, "",
+                      "omega of Eq. 24, beta_i = |e_i| / 5 + omega (default 0.01)")
+    beta2_source: str = _p("e", choices=BETA2_SOURCES,
+                           description="error feeding beta2 (delta_k's output scale): e (default; the paper "
+                                       "writes beta_i(e), 'based on the system error') or ec (in N/s: "
+                                       "drives k to hundreds of N/m at impact on stiff walls)")
+    fc2_gain_ec: float = _p(1.0, 0.0, 1e4, "s",
+                            "gain on ec before FC2 (universe [-5 alpha, 5 alpha] in N; default 1)")
+    g_d: float = _p(1.0, 0.0, 1e6, "1/s", "integrate mode: dd/dt = g_d * delta_d (default 1)")
+    g_k: float = _p(1.0, 0.0, 1e6, "1/s", "integrate mode: dk/dt = g_k * delta_k (default 1)")
+    d_min: float = _p(1.0, 1e-3, 1e5, "N*s/m", "lower bound of the adapted damping (> 0; default 1)")
+    d_max: float = _p(5000.0, 1e-3, 1e6, "N*s/m", "upper bound of the adapted damping (default 5000)")
+    k_max: float = _p(5000.0, 0.0, 1e6, "N/m", "upper bound of the adapted stiffness (k >= 0; default 5000)")
+    # --- vuf_mraic: MRAC (Eqs. 14-19) ---------------------------------------------------
+    mrac_gamma: float = _p(2.0, 0.0, 1e4, "1/s",
+                           "adaptation gain Gamma of dk_a/dt = -Gamma r e_d / (eps + r^2) (normalised; "
+                           "default 2)")
+    mrac_epsilon: float = _p(0.1, 1e-9, 1e4, "N^2", "eps of the normalised adaptation (default 0.1 N^2)")
+    mrac_zeta: float = _p(1.0, 0.05, 10.0, "", "reference model damping ratio zeta (default 1)")
+    mrac_omega_m: float = _p(8.0, 0.01, 1e3, "rad/s", "reference model natural frequency (default 8)")
+    k_a_min: float = _p(-10.0, -1e3, 1e3, "", "lower bound of the MRAC gain k_a (default -10)")
+    k_a_max: float = _p(10.0, -1e3, 1e3, "", "upper bound of the MRAC gain k_a (default 10)")
+    # --- stability guard (Section 3.3) ------------------------------------------------------
+    guard_mode: str = _p("monitor", choices=GUARD_MODES,
+                         description="off; monitor (count violations, default); enforce (project d, k)")
+    guard_psi: float = _p(1.0, 1e-6, 1e4, "1/s",
+                          "psi of D >= psi m and dK/dt + psi dD/dt - 2 psi K <= 0 (default 1)")
+    # --- ftsmc (reconstruction of the paper's reference [15]) ---------------------------
+    ftsmc_beta: float = _p(8.0, 1e-3, 1e4, "", "beta_s of s = sigma + |e|^(p/q) sign(e) / beta_s (default 8)")
+    ftsmc_k1: float = _p(2.0, 0.0, 1e4, "1/s", "linear reaching gain k1 (default 2)")
+    ftsmc_phi: float = _p(2.0, 1e-6, 1e4, "N*s", "boundary layer phi of sat(s / phi) (default 2)")
+    ftsmc_k_max: float = _p(5.0, 0.0, 1e4, "N", "upper bound K_max of the switching gain (default 5)")
+    ftsmc_k_rate: float = _p(0.1, 0.0, 1e4, "1/s",
+                             "K_sw adaptation rate: dK/dt = rate * K_max * fuzzy output in [-1, 1] (default "
+                             "0.1; faster adaptation limit-cycles against the sigma loop on moving walls)")
+    ftsmc_s_scale: float = _p(1.0, 1e-6, 1e4, "N*s", "|s| that counts as 'large' for the K_sw fuzzy system")
+    ftsmc_sdot_scale: float = _p(5.0, 1e-6, 1e6, "N^2*s", "s * ds/dt that counts as 'large' (default 5)")
+    ftsmc_e_eps: float = _p(0.2, 1e-6, 100.0, "N",
+                            "|e| below which |e|^(1 - p/q) is held at eps^(1 - p/q) (default 0.2 N)")
+    ftsmc_k_e_hat: float = _p(640.0, 1.0, 1e7, "N/m", "rough environment stiffness estimate (default 640)")
+    ftsmc_xe_dot_hat: float = _p(0.0, -10.0, 10.0, "m/s", "rough surface velocity estimate (default 0)")
+    ftsmc_v_max: float = _p(0.2, 1e-4, 10.0, "m/s", "bound on the commanded offset rate (default 0.2)")
+    ftsmc_sigma_max: float = _p(50.0, 1e-3, 1e6, "N*s", "bound on sigma = integral of e (default 50)")
+
+    def validate(self) -> "ControllerParams":
+        """Raise ValueError naming the field, its value and what was expected; return self."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            meta = f.metadata
+            if "choices" in meta:
+                if value not in meta["choices"] and not (f.name == "rule_base" and isinstance(value, str)
+                                                         and os.path.isfile(value)):
+                    extra = " or a path to an existing YAML file" if f.name == "rule_base" else ""
+                    raise ValueError(f"{f.name}={value!r}: expected one of {meta['choices']}{extra}")
+                continue
+            lo, hi = meta["range"]
+            kind = int if f.type in ("int", int) else float
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    (kind is int and not float(value).is_integer()):
+                raise ValueError(f"{f.name}={value!r}: expected a {kind.__name__} in [{lo}, {hi}]")
+            if not math.isfinite(value) or not lo <= value <= hi:
+                raise ValueError(f"{f.name}={value!r}: expected a finite value in [{lo}, {hi}]"
+                                 f"{' ' + meta['unit'] if meta['unit'] else ''}")
+        self._validate_relations()
+        return self
+
+    def _validate_relations(self) -> None:
+        if self.d_min > self.d_max:
+            raise ValueError(f"d_min={self.d_min!r}: expected <= d_max={self.d_max!r}")
+        if self.k_a_min > self.k_a_max:
+            raise ValueError(f"k_a_min={self.k_a_min!r}: expected <= k_a_max={self.k_a_max!r}")
+        if self.rule_base not in available_rule_bases():
+            try:
+                load_rule_base(self.rule_base)
+            except ValueError as exc:
+                raise ValueError(f"rule_base={self.rule_base!r}: {exc}") from exc
+
+    def with_changes(self, **changes: Any) -> "ControllerParams":
+        """A validated copy with some fields changed (the node's parameter callback uses this)."""
+        unknown = [name for name in changes if name not in self.field_names()]
+        if unknown:
+            raise ValueError(f"unknown controller parameter(s) {unknown}")
+        return replace(self, **changes).validate()
+
+    @classmethod
+    def field_names(cls) -> Tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def metadata(cls) -> Dict[str, Dict[str, Any]]:
+        """name -> {default, type, range | choices, description, unit}, for ParameterDescriptors."""
+        out = {}
+        for f in fields(cls):
+            entry = dict(f.metadata)
+            entry["default"] = f.default
+            entry["type"] = {"str": "string", "int": "integer", "float": "double"}.get(str(f.type), str(f.type))
+            out[f.name] = entry
+        return out

@@ -1,0 +1,180 @@
+"""Variable-universe fuzzy control: FC1 (universe contraction alpha) and FC2 (delta_d, delta_k).
+
+FC1 (Section 3.2.2, Fig. 7-8, Eq. 23): two single-input Mamdani systems x_i -> alpha_i with
+x_1 = |e|, x_2 = |ec| (each times an input gain, clipped to [0, 6]); Gaussian S, M, B centred
+0, 3, 6 on the input, 0, 0.5, 1 on the output [0, 1]; rules S->S, M->M, B->B; centroid on the
+output grid; alpha = max(alpha_1, alpha_2, alpha_floor).  alpha_i is a smooth function of one
+clipped scalar, so it is tabulated once from the general engine (2401 points, linear
+interpolation; within 2e-7 of the engine and of skfuzzy, see the oracle test).
+
+FC2 (Table 1, Eqs. 24-29): inputs e = f_r - f and ec = df_r/dt - df/dt on [-5 alpha, 5 alpha];
+outputs on [-3 beta_i, 3 beta_i]; seven evenly spaced triangles NB..PB, NB and PB shoulders;
+min/min/max, centroid on the grid.  Scaling the universes is exact normalisation:
+FC2(e, ec; alpha, beta) = beta * FC2n(e / alpha, ec / alpha), FC2n on [-5, 5] -> [-3, 3].
+At most 2 x 2 rules fire; delta_d and delta_k share the firing strengths.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Callable, Tuple
+
+import numpy as np
+
+from .centroid import SevenSetCentroid
+from .fuzzy import DEFAULT_GRID_POINTS, Gaussian, MamdaniSystem, Rule, Variable, seven_sets
+from .rulebase import LABELS, RuleBase, load_rule_base
+
+FC1_INPUT_MAX = 6.0
+U_INIT = 5.0   # FC2 input universe [-5, 5] before scaling (Eq. 25)
+V_INIT = 3.0   # FC2 output universe [-3, 3] before scaling (Eq. 25)
+#: sigma such that neighbouring Gaussians (spacing 3 on the input, 0.5 on the output) cross at 0.5
+SIGMA_IN_DEFAULT = 1.5 / math.sqrt(2.0 * math.log(2.0))
+SIGMA_OUT_DEFAULT = 0.25 / math.sqrt(2.0 * math.log(2.0))
+FC1_TABLE_POINTS = 2401
+
+
+def beta(error: float, omega: float) -> float:
+    """Output universe scale, Eq. 24: beta_i = |e_i| / U_init + omega."""
+    return abs(error) / U_INIT + omega
+
+
+def fc1_system(sigma_in: float = SIGMA_IN_DEFAULT, sigma_out: float = SIGMA_OUT_DEFAULT,
+               grid_points: int = DEFAULT_GRID_POINTS) -> MamdaniSystem:
+    """One FC1 channel x -> alpha (the engine's definition; FC1 tabulates it)."""
+    x = Variable("x", 0.0, FC1_INPUT_MAX, (("S", Gaussian(0.0, sigma_in)), ("M", Gaussian(3.0, sigma_in)),
+                                           ("B", Gaussian(6.0, sigma_in))))
+    a = Variable("alpha", 0.0, 1.0, (("S", Gaussian(0.0, sigma_out)), ("M", Gaussian(0.5, sigma_out)),
+                                     ("B", Gaussian(1.0, sigma_out))))
+    return MamdaniSystem([x], [a], [Rule((("x", s),), (("alpha", s),)) for s in ("S", "M", "B")],
+                         grid_points)
+
+
+def fc2_system(rule_base: RuleBase, grid_points: int = DEFAULT_GRID_POINTS) -> MamdaniSystem:
+    """Normalised FC2 (e, ec on [-5, 5]; delta_d, delta_k on [-3, 3]) for the general engine."""
+    inputs = [Variable(name, -U_INIT, U_INIT, seven_sets(U_INIT)) for name in ("e", "ec")]
+    outputs = [Variable(name, -V_INIT, V_INIT, seven_sets(V_INIT)) for name in ("delta_d", "delta_k")]
+    return MamdaniSystem(inputs, outputs, rule_base.mamdani_rules(), grid_points)
+
+
+class Fc1:
+    """alpha = max(phi(x1), phi(x2), floor), phi tabulated from `fc1_system`."""
+
+    def __init__(self, sigma_in: float = SIGMA_IN_DEFAULT, sigma_out: float = SIGMA_OUT_DEFAULT,
+                 grid_points: int = DEFAULT_GRID_POINTS, table_points: int = FC1_TABLE_POINTS) -> None:
+        self.system = fc1_system(sigma_in, sigma_out, grid_points)
+        x = np.linspace(0.0, FC1_INPUT_MAX, table_points)
+        self.table = self.system.evaluate(x=x)["alpha"].tolist()
+        self.table.append(self.table[-1])  # so that x = 6 needs no special case
+        self.inv_dx = (table_points - 1) / FC1_INPUT_MAX
+        self.phi = self._make_phi()
+
+    def _make_phi(self) -> Callable[[float], float]:
+        table, inv_dx, top = self.table, self.inv_dx, FC1_INPUT_MAX
+
+        def phi(x: float) -> float:
+            """alpha_i for one FC1 input x (clipped to [0, 6])."""
+            if x <= 0.0:
+                return table[0]
+            if x >= top:
+                return table[-1]
+            p = x * inv_dx
+            k = int(p)
+            y0 = table[k]
+            return y0 + (table[k + 1] - y0) * (p - k)
+
+        return phi
+
+    def alpha(self, x1: float, x2: float, floor: float) -> float:
+        """Eq. 23 with a floor: alpha = max(alpha_1, alpha_2, floor)."""
+        a1, a2 = self.phi(x1), self.phi(x2)
+        a = a1 if a1 > a2 else a2
+        return a if a > floor else floor
+
+
+class Fc2:
+    """(delta_d, delta_k) = (beta1 * FC2n_d, beta2 * FC2n_k) at (e / alpha, ec / alpha)."""
+
+    def __init__(self, rule_base: RuleBase, grid_points: int = DEFAULT_GRID_POINTS) -> None:
+        self.rule_base = rule_base
+        self.grid_points = int(grid_points)
+        self.centroid = centroid_for(self.grid_points)
+        self.evaluate = self._make_evaluate()
+
+    def __call__(self, e: float, ec: float, alpha: float, beta1: float, beta2: float) -> Tuple[float, float]:
+        return self.evaluate(e, ec, alpha, beta1, beta2)
+
+    def _make_evaluate(self) -> Callable[[float, float, float, float, float], Tuple[float, float]]:
+        dd_cells = self.rule_base.consequents("delta_d")
+        dk_cells = self.rule_base.consequents("delta_k")
+        blocks = []
+        for j in range(6):          # ec block
+            for i in range(6):      # e block
+                cells = [(j, i), (j + 1, i), (j, i + 1), (j + 1, i + 1)]
+                d = tuple(dd_cells[r][c] for r, c in cells)
+                k = tuple(dk_cells[r][c] for r, c in cells)
+                mirror = all(tuple(sorted(6 - x for x in dc)) == kc for dc, kc in zip(d, k))
+                d_labels = tuple(sorted({x for dc in d for x in dc}))
+                k_labels = tuple(sorted({x for kc in k for x in kc}))
+                blocks.append((d, k, d_labels, k_labels, mirror))
+        fast = self.centroid.fast
+        scale = 3.0 / U_INIT   # input position per unit of e / alpha, on the 0..6 label axis
+
+        def evaluate(e: float, ec: float, alpha: float, beta1: float, beta2: float) -> Tuple[float, float]:
+            """FC2 at crisp inputs e, ec with universe scale alpha and output scales beta1, beta2."""
+            x = e / alpha
+            x = -U_INIT if x < -U_INIT else (U_INIT if x > U_INIT else x)
+            y = ec / alpha
+            y = -U_INIT if y < -U_INIT else (U_INIT if y > U_INIT else y)
+            p = (x + U_INIT) * scale
+            i = int(p)
+            if i > 5:
+                i = 5
+            t = p - i
+            p = (y + U_INIT) * scale
+            j = int(p)
+            if j > 5:
+                j = 5
+            u = p - j
+            t0 = 1.0 - t
+            u0 = 1.0 - u
+            d, k, d_labels, k_labels, mirror = blocks[j * 6 + i]
+            strengths = (t0 if t0 < u0 else u0, t0 if t0 < u else u, t if t < u0 else u0, t if t < u else u)
+            cd = [0.0] * 7
+            ck = [0.0] * 7
+            for n in range(4):
+                w = strengths[n]
+                if w > 0.0:
+                    for lab in d[n]:
+                        if w > cd[lab]:
+                            cd[lab] = w
+                    for lab in k[n]:
+                        if w > ck[lab]:
+                            ck[lab] = w
+            dd = fast(d_labels, cd) if d_labels else 0.0
+            if mirror:
+                return beta1 * dd, -beta2 * dd
+            dk = fast(k_labels, ck) if k_labels else 0.0
+            return beta1 * dd, beta2 * dk
+
+        return evaluate
+
+
+@lru_cache(maxsize=4)
+def centroid_for(grid_points: int) -> SevenSetCentroid:
+    """Shared fast centroid per grid size (building one takes a fraction of a second)."""
+    return SevenSetCentroid(grid_points)
+
+
+@lru_cache(maxsize=8)
+def fc1_for(sigma_in: float, sigma_out: float, grid_points: int) -> Fc1:
+    return Fc1(sigma_in, sigma_out, grid_points)
+
+
+@lru_cache(maxsize=8)
+def fc2_for(rule_base: str, grid_points: int) -> Fc2:
+    """FC2 for a rule base name or path (loaded and validated once per process)."""
+    return Fc2(load_rule_base(rule_base), grid_points)
+
+
+__all__ = ["LABELS", "Fc1", "Fc2", "beta", "fc1_system", "fc2_system", "fc1_for", "fc2_for", "centroid_for"]

@@ -1,0 +1,29 @@
+"""`vuf node list` sees a real node process and hides hidden nodes, as ros2 node list does."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+PARAM_NODE = Path(__file__).resolve().parents[1] / "support" / "param_node.py"
+VUF = "/tmp/x/vuf"  # DEVTMP
+
+
+def run_vuf(*args: str, timeout: float = 20.0) -> subprocess.CompletedProcess:
+    return subprocess.run([VUF, *args], env=dict(os.environ), capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_node_list_sees_talker_and_probe(launch):
+    launch.start("param_node", cmd=[sys.executable, str(PARAM_NODE)])
+    launch.start("param_node", "-r", "__node:=arm_talker", "-r", "__ns:=/arm", name="arm_talker",
+                 cmd=[sys.executable, str(PARAM_NODE)])
+    out = run_vuf("node", "list")
+    assert out.returncode == 0, out.stderr
+    names = out.stdout.splitlines()
+    for name in ("/param_node", "/arm/arm_talker", "/vuf_test_probe"):
+        assert name in names, out.stdout
+    assert names == sorted(names)
+    assert not any(n.startswith("/_") for n in names), "hidden nodes are listed without --all"
+    # the CLI's own node is known locally at once: no discovery spin needed
+    everything = run_vuf("node", "list", "--all", "--spin-time", "0.1").stdout.splitlines()
+    assert any(n.startswith("/_vuf_cli_") for n in everything), everything
