@@ -29,7 +29,7 @@ $(STAMP): requirements.lock $(PKG_FILES)
 	touch $@
 
 demo: $(STAMP)
-	$(BIN)/vuf demo --out $(OUT)
+	$(BIN)/vuf compare incline --strategies constant,ftsmc,vuf_mraic --backend ros --out $(OUT) --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -1,0 +1,150 @@
+"""`vuf paper`: the paper's Section 5 (plane, incline, sine × constant, FTSMC, VUF-MRAIC),
+run at the paper's settings, with figures in the layout of Figs 13–18 and report.md checking
+each claim at DESIGN §10's tolerances. Runs go to a pool of worker processes (both cores).
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+from . import scenario as scenarios
+from .runner import run_scenario
+
+SERIES_KEYS = ("t", "force", "ee_t", "ee_x", "surface_t", "x_e", "state_t", "d", "k", "reference_t", "reference_x")
+
+
+@dataclass(frozen=True)
+class PaperRun:
+    key: str  # e.g. "incline/constant_d350"
+    scenario: str
+    strategy: str
+    overrides: Tuple[str, ...]
+    label: str
+
+
+def paper_runs() -> List[PaperRun]:
+    """Section 5's runs: m = 2, k = 0, f_r = 5 N, k_e = 320 N/m, dt = 2 ms, 25 s (the shipped
+    scenarios); d = 40, except constant on the incline (d = 350) and VUF-MRAIC on the sine
+    (d = 40, k = 40); on the sine, constant impedance for each d the paper tries (40, 100, 350)."""
+    runs = [PaperRun("plane/constant", "plane", "constant", ("controller.d=40", "controller.k=0"), "constant d=40")]
+    for name in ("plane", "incline"):
+        runs.append(PaperRun(f"{name}/ftsmc", name, "ftsmc", ("controller.d=40", "controller.k=0"), "FTSMC"))
+        runs.append(PaperRun(f"{name}/vuf_mraic", name, "vuf_mraic", ("controller.d=40", "controller.k=0"), "VUF-MRAIC"))
+    runs.append(PaperRun("incline/constant", "incline", "constant", ("controller.d=350", "controller.k=0"),
+                         "constant d=350"))
+    for d in (40, 100, 350):
+        runs.append(PaperRun(f"sine/constant_d{d}", "sine", "constant", (f"controller.d={d}", "controller.k=0"),
+                             f"constant d={d}"))
+    runs.append(PaperRun("sine/ftsmc", "sine", "ftsmc", ("controller.d=40", "controller.k=0"), "FTSMC"))
+    runs.append(PaperRun("sine/vuf_mraic", "sine", "vuf_mraic", ("controller.d=40", "controller.k=40"),
+                         "VUF-MRAIC d0=40, k0=40"))
+    return runs
+
+
+def _run_one(run: PaperRun, out_dir: str, backend: str, duration: Optional[float]) -> Dict[str, Any]:
+    sc = scenarios.load(run.scenario, run.overrides, strategy=run.strategy, duration=duration)
+    outcome = run_scenario(sc, backend, Path(out_dir) / run.key.replace("/", "-"), overwrite=True)
+    series = {k: outcome.series[k] for k in SERIES_KEYS if k in outcome.series}
+    return {"key": run.key, "metrics": outcome.metrics, "series": series, "f_r": sc.task.f_r}
+
+
+def run_all(out_dir: Path, backend: str = "core", workers: int = 0, duration: Optional[float] = None,
+            progress: Callable[[str], None] = print) -> Dict[str, Dict[str, Any]]:
+    runs = paper_runs()
+    workers = workers or min(len(runs), os.cpu_count() or 1)
+    results: Dict[str, Dict[str, Any]] = {}
+    start = time.monotonic()
+    progress(f"vuf paper: {len(runs)} runs on {workers} worker processes ({backend} backend)")
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(_run_one, r, str(out_dir), backend, duration): r for r in runs}
+        for i, future in enumerate(as_completed(futures), 1):
+            run = futures[future]
+            result = future.result()
+            results[run.key] = result
+            f = result["metrics"]["force"]
+            progress(f"[{i:2d}/{len(runs)}] {run.key:<22} ss error {_fmt(f['steady_state_error_N'])} N, "
+                     f"rms {_fmt(f['rms_error_N'])} N  ({time.monotonic() - start:5.1f} s)")
+    return results
+
+
+def _fmt(v, spec="{:+.4f}") -> str:
+    return "n/a" if v is None else spec.format(v)
+
+
+@dataclass(frozen=True)
+class Claim:
+    text: str
+    passed: bool
+    numbers: str
+
+
+def check_claims(results: Dict[str, Dict[str, Any]]) -> List[Claim]:
+    """Section 5's claims at DESIGN §10's tolerances."""
+    force = {key: r["metrics"]["force"] for key, r in results.items()}
+    f_r = results["plane/constant"]["f_r"]
+    claims = []
+    p = force["plane/constant"]
+    ok = p["overshoot_N"] <= 0.02 * f_r and abs(p["steady_state_error_N"]) <= 0.05
+    claims.append(Claim("5.1 plane, constant d = 40: no overshoot (≤ 2 % of f_r) and |ss error| ≤ 0.05 N", ok,
+                        f"overshoot {p['overshoot_N']:.4f} N (limit {0.02 * f_r:.2f}), ss error "
+                        f"{p['steady_state_error_N']:+.4f} N"))
+    c = force["incline/constant"]
+    settled = f_r - c["steady_state_error_N"]
+    claims.append(Claim("5.2 incline, constant d = 350: settles at 6.8 ± 0.2 N (not at f_r)", abs(settled - 6.8) <= 0.2,
+                        f"final force {settled:.3f} N"))
+    v = force["incline/vuf_mraic"]
+    claims.append(Claim("5.2 incline, VUF-MRAIC: reaches f_r, |ss error| ≤ 0.05 N",
+                        abs(v["steady_state_error_N"]) <= 0.05, f"ss error {v['steady_state_error_N']:+.4f} N"))
+    fi = force["incline/ftsmc"]
+    claims.append(Claim("5.2 incline, FTSMC (reconstruction): reaches f_r, |ss error| ≤ 0.1 N",
+                        abs(fi["steady_state_error_N"]) <= 0.1, f"ss error {fi['steady_state_error_N']:+.4f} N"))
+    best_key = min((k for k in force if k.startswith("sine/constant")), key=lambda k: force[k]["rms_error_N"])
+    best = force[best_key]["rms_error_N"]
+    vs = force["sine/vuf_mraic"]["rms_error_N"]
+    claims.append(Claim("5.3 sine, VUF-MRAIC: RMS error ≤ 1/3 of the best constant impedance (d ∈ {40, 100, 350})",
+                        vs <= best / 3.0, f"VUF-MRAIC rms {vs:.4f} N; best constant {best_key.split('_')[-1]} "
+                        f"rms {best:.4f} N (ratio {vs / best:.3f})"))
+    worst_const = min(force[k]["max_abs_error_N"] for k in force if k.startswith("sine/constant"))
+    claims.append(Claim("5.3 sine, constant impedance: the error persists for every d (max |error| > 0.1 N)",
+                        worst_const > 0.1, f"smallest max |error| over d ∈ {{40, 100, 350}}: {worst_const:.4f} N"))
+    fs = force["sine/ftsmc"]["rms_error_N"]
+    claims.append(Claim("5.3 sine, FTSMC (reconstruction): tracks better than the best constant impedance",
+                        fs < best, f"FTSMC rms {fs:.4f} N vs best constant {best:.4f} N"))
+    return claims
+
+
+def metrics_table(results: Dict[str, Dict[str, Any]]) -> str:
+    rows = ["| run | settings | contact (s) | ss error (N) | rms error (N) | max abs error (N) | overshoot (N) | settling (s) |",
+            "|---|---|---|---|---|---|---|---|"]
+    labels = {r.key: r.label for r in paper_runs()}
+    for key in [r.key for r in paper_runs()]:
+        m = results[key]["metrics"]
+        f = m["force"]
+        rows.append(f"| {key} | {labels[key]} | {_fmt(m.get('contact_time_s'), '{:.3f}')} | "
+                    f"{_fmt(f['steady_state_error_N'])} | {_fmt(f['rms_error_N'], '{:.4f}')} | "
+                    f"{_fmt(f['max_abs_error_N'], '{:.4f}')} | {_fmt(f['overshoot_N'], '{:.4f}')} | "
+                    f"{_fmt(f['settling_time_s'], '{:.2f}')} |")
+    return "\n".join(rows) + "\n"
+
+
+def write_report(results: Dict[str, Dict[str, Any]], out_dir: Path, figures: Sequence[Path], backend: str) -> Path:
+    claims = check_claims(results)
+    passed = sum(c.passed for c in claims)
+    lines = ["# Kong & Huang (2023), Section 5, reproduced", "",
+             f"Backend: `{backend}`. Paper settings: m = 2, k = 0, f_r = 5 N, k_e = 320 N/m, x_e = 0.4 m, dt = 2 ms, "
+             "25 s; d = 40 unless stated. FTSMC is our reconstruction of the paper's reference [15] "
+             "(the paper does not print its law).", "",
+             f"## Claims: {passed} of {len(claims)} pass", ""]
+    lines += [f"- **{'PASS' if c.passed else 'FAIL'}** {c.text}: {c.numbers}" for c in claims]
+    lines += ["", "## Metrics (DESIGN §7; errors over t ≥ contact + 2 s, steady state = last 20 %)", "",
+              metrics_table(results), "## Figures", ""]
+    lines += [f"![{p.stem}]({p.name})" for p in figures]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    (out_dir / "metrics.json").write_text(json.dumps({k: r["metrics"] for k, r in results.items()}, indent=2) + "\n")
+    return path
