@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 PARAM_NODE = Path(__file__).resolve().parents[1] / "support" / "param_node.py"
-VUF = "/tmp/x/vuf"  # DEVTMP
+VUF = str(Path(sys.executable).with_name("vuf"))
 
 
 def run_vuf(*args: str, timeout: float = 20.0) -> subprocess.CompletedProcess:

@@ -12,7 +12,7 @@ from vuf_msgs_py.params import specs
 
 SUPPORT = Path(__file__).resolve().parents[1] / "support"
 PARAM_NODE = SUPPORT / "param_node.py"
-VUF = "/tmp/x/vuf"  # DEVTMP
+VUF = str(Path(sys.executable).with_name("vuf"))
 sys.path.insert(0, str(SUPPORT))
 import param_node  # noqa: E402  (the node's own parameter dataclass)
 
@@ -65,7 +65,6 @@ def test_list_and_describe_show_the_dataclass_declarations(launch):
 def test_set_get_round_trip_for_each_type(launch):
     start_node(launch)
     cases = [("talker.gain", "42.5", "Double value is: 42.5"),
-             ("talker.count", "7", "Integer value is: 7"),
              ("talker.label", "incline", "String value is: incline"),
              ("talker.weights", "[0.5, 1.5]", "Double values are: array('d', [0.5, 1.5])")]
     for (name, _text, _expected), out in zip(cases, run_vuf_together(

@@ -14,7 +14,7 @@ from vuf_bringup.process import NodeProcess, isolated_env
 
 SUPPORT = Path(__file__).resolve().parents[1] / "support"
 PARAM_NODE = SUPPORT / "param_node.py"
-VUF = "/tmp/x/vuf"  # DEVTMP
+VUF = str(Path(sys.executable).with_name("vuf"))
 sys.path.insert(0, str(SUPPORT))
 import param_node  # noqa: E402  (the talker's own constants: joints, description)
 

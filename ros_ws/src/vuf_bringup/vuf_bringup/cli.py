@@ -26,20 +26,23 @@ VERBS = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(verb: Optional[str] = None) -> argparse.ArgumentParser:
+    """The parser; only the chosen verb's module is imported (so `vuf topic echo` does not load
+    matplotlib and Pinocchio, and one broken verb cannot break the others)."""
     parser = argparse.ArgumentParser(prog="vuf", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
-    for verb, module_name, help_text in VERBS:
+    for name, module_name, help_text in VERBS:
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name != verb:
+            continue
         try:
             module = importlib.import_module(f"vuf_bringup.commands.{module_name}")
         except ModuleNotFoundError as exc:
             if exc.name != f"vuf_bringup.commands.{module_name}":
                 raise
-            p = sub.add_parser(verb, help=f"{help_text} [not available yet]")
-            p.set_defaults(func=_not_yet(verb))
+            p.set_defaults(func=_not_yet(name))
             continue
-        p = sub.add_parser(verb, help=help_text, description=help_text)
         module.register(p)
     return parser
 
@@ -52,7 +55,9 @@ def _not_yet(verb: str):
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    verb = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(verb if verb in {v for v, _m, _h in VERBS} else None)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -98,7 +98,8 @@ def _expand(cli: CliNode, topic: str) -> str:
         name = expand_topic_name(topic, cli.node.get_name(), cli.node.get_namespace())
         validate_full_topic_name(name)
     except Exception as exc:  # rclpy raises ValueError or InvalidTopicNameException
-        raise CliError(f"Invalid topic name '{topic}': {exc}") from None
+        reason = str(exc).split(", at /")[0]  # drop rcl's C source location
+        raise CliError(f"Invalid topic name '{topic}': {reason}") from None
     return name
 
 
@@ -147,7 +148,13 @@ def _find_type(cli: CliNode, topic: str, given: Optional[str], timeout: Optional
     if given:
         # With a type we can subscribe before anyone publishes; a short look lets QoS adapt.
         cli.spin_until(lambda: cli.published_type(topic) is not None, DEFAULT_SPIN_TIME)
-        return given
+        offered = cli.published_type(topic)
+        parts = given.split("/")
+        full = "/".join([parts[0], "msg", parts[1]]) if len(parts) == 2 else given
+        if offered is not None and offered != full:
+            # ros2cli would wait forever: a subscription of another type never matches
+            raise CliError(f"Topic {topic} is published as {offered}, not {full}")
+        return full
     found = cli.wait_for_publishers(topic, timeout)
     if found is None:
         raise CliError("Could not determine the type for the passed topic")
