@@ -166,3 +166,31 @@ def test_bag_topics_of_a_rosbags_bag(tmp_path):
         "/chatter": ("std_msgs/msg/String", 5, "cdr"), "/fast": ("std_msgs/msg/String", 1, "cdr")}
     assert topics["/chatter"].qos == QoSSpec(4, "reliable", "transient_local")
     assert topics["/fast"].qos == QoSSpec(30, "best_effort", "volatile")
+
+
+def test_player_skips_what_it_cannot_publish(ros_domain, tmp_path):
+    """A bare MCAP from another writer: a type that is not installed and a non-CDR channel are
+    left out with a warning naming them; a channel without QoS metadata gets rmw's default."""
+    from mcap.writer import Writer
+
+    from vuf_bringup.bag.player import BagPlayer
+
+    path = tmp_path / "other.mcap"
+    with open(path, "wb") as out:
+        writer = Writer(out)
+        writer.start(profile="ros2", library="test")
+        string = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        thing = writer.register_schema("not_installed_msgs/msg/Thing", "ros2msg", b"int32 x")
+        channels = {"/s": writer.register_channel("/s", "cdr", string),
+                    "/thing": writer.register_channel("/thing", "cdr", thing),
+                    "/json": writer.register_channel("/json", "json", string)}
+        for i, channel in enumerate(channels.values()):
+            writer.add_message(channel, T0 + i, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00", T0 + i)
+        writer.finish()
+    logs = []
+    with BagPlayer(path, log=logs.append) as player:
+        assert list(player.topics) == ["/s"] and player.total == 1
+        assert player.topics["/s"].qos == QoSSpec(depth=10, reliability="reliable", durability="volatile")
+    warnings = "\n".join(logs)
+    assert "'/thing'" in warnings and "not_installed_msgs/msg/Thing" in warnings
+    assert "'/json'" in warnings and "not cdr" in warnings

@@ -175,19 +175,45 @@ def test_play_with_clock_drives_the_recorder_sim_time(launch, ros_probe, tmp_pat
     for topic in PLAYED:
         assert [data for _, data in got[topic]] == source[topic]
     # The recorder stamps each message with the sim time the player's /clock gave it: the bag's
-    # log time, less at most one tick period, plus however late the recorder's callback ran.
-    lag = 0.15
+    # log time, less one tick period (two if a best-effort tick is lost), plus however late the
+    # recorder's callback ran (budget 0.5 s on a loaded 2-core machine; not following the bag
+    # would be off by up to its whole 1 s, or by 1.7e9 s without any clock).
+    original = [T0 + i * STEP_NS for i in range(STEPS + 1)]
     for topic in ("/ft_sensor/wrench", "/ee_pose", "/joint_states"):
-        original = [T0 + i * STEP_NS for i in range(STEPS + 1)]
         times = [t for t, _ in got[topic]]
-        assert times == sorted(times)
-        for mine, truth in zip(times, original):
-            assert truth - (1.0 / hz + lag) * 1e9 <= mine <= truth + lag * 1e9
+        assert times == sorted(times) and T0 <= times[0] and times[-1] <= T0 + STEPS * STEP_NS
+        lags = [(mine - truth) * 1e-9 for mine, truth in zip(times, original)]
+        assert -2.0 / hz <= min(lags) and max(lags) <= 0.5, (topic, min(lags), max(lags))
     # The recorded /clock is the player's (tick values), never the bag's own (offset by 1234 ns).
     clocks = [deserialize_message(d, _clock_type()).clock for _, d in got["/clock"]]
     values = [c.sec * 10**9 + c.nanosec for c in clocks]
     assert values and values == sorted(values)
     assert all(T0 <= v <= T0 + STEPS * STEP_NS and (v - T0) % 1_000_000 == 0 for v in values)
+
+
+def test_loop_replays_the_chosen_topic_until_interrupted(launch, ros_probe, tmp_path):
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    bag = tmp_path / "source"
+    source = write_graph_bag(bag)["/ft_sensor/wrench"]
+    _context, node, executor = ros_probe
+    received = []
+    node.create_subscription(WrenchStamped, "/ft_sensor/wrench", received.append,
+                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+    proc = start_vuf(launch, tmp_path, "bag", "play", str(bag), "--loop", "--rate", "4",
+                     "--topics", "/ft_sensor/wrench")
+    deadline = time.monotonic() + 60.0
+    others = set()
+    while len(received) < 2 * len(source) + 10:
+        assert time.monotonic() < deadline and proc.poll() is None, f"{len(received)} messages arrived"
+        executor.spin_once(timeout_sec=0.05)
+        others.update(t for t in PLAYED if t != "/ft_sensor/wrench" and node.get_publishers_info_by_topic(t))
+    result = proc.stop()
+    assert result.signal_used == "SIGINT" and result.returncode == 0, proc.stderr_tail()
+    assert [bytes(d) for d in received] == (source * 4)[:len(received)]  # pass after pass, in order
+    assert not others  # --topics: nothing else was published
+    assert "Interrupted" in proc.stdout_file.read_text()
 
 
 def _clock_type():

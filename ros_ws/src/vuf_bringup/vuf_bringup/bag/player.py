@@ -234,6 +234,7 @@ class PlayResult:
     wall_s: float  # from the start of play to the last publish
     max_lateness_s: float  # how far behind its due time the latest publish went out
     all_acked: bool
+    interrupted: bool  # ended by Ctrl-C or shutdown, not by the end of the bag
 
 
 class BagPlayer:
@@ -247,7 +248,6 @@ class BagPlayer:
         import rclpy
 
         from vuf_msgs_py.qos import to_rclpy
-        from vuf_msgs_py.topics import message_class
 
         self.path = Path(path)
         self.params = params
@@ -268,24 +268,29 @@ class BagPlayer:
         self.topics: Dict[str, PlayTopic] = {}
         self.publishers: Dict[str, Any] = {}
         for name in chosen:
-            topic = topics[name]
-            reason = _unplayable(topic)
-            msg_class = None
-            if not reason:
-                try:
-                    msg_class = message_class(topic.type)
-                except (ImportError, AttributeError, ValueError) as exc:
-                    reason = f"type {topic.type} is not installed ({exc})"
-            if msg_class is None:
-                log(f"Warning: ignoring topic '{name}', reason: {reason}")
-                continue
-            self.topics[name] = topic
-            self.publishers[name] = self.node.create_publisher(msg_class, name, to_rclpy(topic.qos))
+            msg_class = self._message_class(topics[name])
+            if msg_class is not None:
+                self.topics[name] = topics[name]
+                self.publishers[name] = self.node.create_publisher(msg_class, name, to_rclpy(topics[name].qos))
         self.clock_publisher = None
         if params.clock_hz > 0:
             from rosgraph_msgs.msg import Clock
 
             self.clock_publisher = self.node.create_publisher(Clock, CLOCK_TOPIC, to_rclpy(CLOCK))
+
+    def _message_class(self, topic: PlayTopic) -> Optional[type]:
+        """The installed class of the topic's type; None (and a warning, as rosbag2 gives)
+        when the topic cannot be played."""
+        from vuf_msgs_py.topics import message_class
+
+        reason = _unplayable(topic)
+        if not reason:
+            try:
+                return message_class(topic.type)
+            except (ImportError, AttributeError, ValueError) as exc:
+                reason = f"type {topic.type} is not installed ({exc})"
+        self.log(f"Warning: ignoring topic '{topic.name}', reason: {reason}")
+        return None
 
     @property
     def total(self) -> int:
@@ -334,28 +339,35 @@ class BagPlayer:
         events = timeline(self._open_pass, self.start_ns, self.end_ns, self.params) if self.total else iter(())
         start = time.monotonic_ns()
         next_report = progress_interval_s * NS_PER_S if progress_interval_s > 0 else None
-        for item in events:
-            if not self._sleep_until(start + item.due_ns):
-                shut_down = True
-                break
-            if item.topic is None:
-                self.clock_publisher.publish(_clock(item.bag_time_ns))
-                ticks += 1
-            else:
-                self.publishers[item.topic].publish(item.data)
-                counts[item.topic] += 1
-            last_pass = item.pass_index
-            now = time.monotonic_ns() - start
-            lateness = max(lateness, now - item.due_ns)
-            if next_report is not None and now >= next_report:
-                in_pass = sum(counts.values()) - self.total * item.pass_index
-                self.log(progress_line(item.bag_time_ns, self.start_ns, self.end_ns, in_pass, self.total,
-                                       item.pass_index))
-                next_report = now + progress_interval_s * NS_PER_S
+        try:
+            for item in events:
+                if not self._sleep_until(start + item.due_ns):
+                    shut_down = True
+                    break
+                ticks += self._publish(item, counts)
+                last_pass = item.pass_index
+                now = time.monotonic_ns() - start
+                lateness = max(lateness, now - item.due_ns)
+                if next_report is not None and now >= next_report:
+                    in_pass = sum(counts.values()) - self.total * item.pass_index
+                    self.log(progress_line(item.bag_time_ns, self.start_ns, self.end_ns, in_pass, self.total,
+                                           item.pass_index))
+                    next_report = now + progress_interval_s * NS_PER_S
+        except KeyboardInterrupt:  # Ctrl-C ends a (looping) play like its last message
+            shut_down = True
         wall_s = (time.monotonic_ns() - start) / NS_PER_S
         # Reliable data still in flight is lost if the process ends now: wait for the acks.
         acked = False if shut_down else self.wait_for_all_acked(ack_timeout_s)
-        return PlayResult(counts, ticks, last_pass + 1, wall_s, lateness / NS_PER_S, acked)
+        return PlayResult(counts, ticks, last_pass + 1, wall_s, lateness / NS_PER_S, acked, shut_down)
+
+    def _publish(self, item: Due, counts: Dict[str, int]) -> int:
+        """Publish one item (the recorded bytes, or a tick); 1 for a tick, else 0."""
+        if item.topic is None:
+            self.clock_publisher.publish(_clock(item.bag_time_ns))
+            return 1
+        self.publishers[item.topic].publish(item.data)
+        counts[item.topic] += 1
+        return 0
 
     def wait_for_all_acked(self, timeout_s: float) -> bool:
         """True once every reliable publisher's data is acknowledged by all its subscribers."""

@@ -143,7 +143,9 @@ def bag_play(args: argparse.Namespace) -> int:
     print(f"Done: {sum(result.counts.values())} messages, {result.clock_ticks} clock ticks, "
           f"{result.passes} pass(es) in {result.wall_s:.3f} s; latest publish "
           f"{1e3 * result.max_lateness_s:.1f} ms behind schedule", flush=True)
-    if args.wait_for_all_acked >= 0 and not result.all_acked:
+    if result.interrupted:
+        print("Interrupted: playback stopped before the end of the bag", flush=True)
+    elif args.wait_for_all_acked >= 0 and not result.all_acked:
         print(f"Warning: not every reliable message was acknowledged within {args.wait_for_all_acked} ms",
               flush=True)
     return 0
