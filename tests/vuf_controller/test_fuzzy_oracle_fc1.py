@@ -16,6 +16,9 @@ from vuf_controller.params import ControllerParams
 from vuf_controller.vuf import SIGMA_IN_DEFAULT, SIGMA_OUT_DEFAULT, Fc1, fc1_system
 from vuf_skfuzzy_ref import Fc1Control, lowlevel_fc1
 
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:Passing more than 2 positional arguments to np.maximum:DeprecationWarning")  # skfuzzy 0.5.0 on numpy 2
+
 N = 10_000
 TOL = 1e-6
 

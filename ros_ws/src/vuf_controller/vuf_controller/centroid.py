@@ -10,15 +10,17 @@ and the trapezoid sums are linear in the point values:
 
 * each set's own contribution (its clipped grid values plus the crossing points it inserts),
   as a function of its cut alone, is a cubic in c between consecutive sampled values of the
-  set: tabulated once from the general engine;
-* the overlap term ("tent") needs only grid sums: its sampled values sorted once, prefix sums,
-  one bisect;
-* where the neighbour dominates, a set's cut kink vanishes from A, so the triangle its crossing
-  point added (h^2/2 * s(1 - s)) is removed again.
+  set: tabulated once from the general engine (one bisect and two Horner steps per call);
+* the overlap term ("tent") needs only grid sums, linear in the smaller cut between the tent's
+  sampled values; where the neighbour dominates, a set's cut kink vanishes from A and the
+  triangle its crossing point added (h^2/2 * s(1 - s)) must come off again.  Both together are
+  again cubics in the smaller cut, tabulated per overlap.
 
-Rare configurations where these shortcuts do not hold (a crossing point in a grid cell that
-holds a set vertex and a second active set, or in the cell of an overlap kink) take the
-general per-point path (`_generic`), which is exact in every case.
+Configurations where these shortcuts do not hold (a crossing point in a grid cell that holds a
+set vertex and a second active set, or in the cell of an overlap kink) take the general path
+(`_generic`: prefix sums for the grid, crossing points inserted one by one), exact in every
+case.  In a closed-loop run they are ~5 % of the steps, almost all at the noise-free steady
+state, where cuts of 1e-12 sit next to a vertex.  Fast and general paths agree to ~1e-14.
 """
 from __future__ import annotations
 
@@ -45,22 +47,6 @@ def _sorted_sums(values: np.ndarray, z: np.ndarray) -> Tuple[list, list, list, l
     return v.tolist(), p0.tolist(), p1.tolist(), q.tolist(), len(v)
 
 
-def _isolated_table(z: np.ndarray, mf_j: np.ndarray) -> Tuple[list, list]:
-    """Piecewise-cubic (in the cut) area and moment of one clipped set alone."""
-    u = np.unique(mf_j[mf_j > 0.0])
-    edges = np.concatenate([[0.0], u])
-    lo, hi = edges[:-1], edges[1:]
-    c = (lo[:, None] + _TAU[None, :] * (hi - lo)[:, None]).ravel()
-    area, moment = augmented_integrals(z, mf_j[None, :], c[:, None])
-    ca = area.reshape(-1, 4) @ _VANDER_INV.T
-    cm = moment.reshape(-1, 4) @ _VANDER_INV.T
-    coef = [(float(lo[i]), 1.0 / float(hi[i] - lo[i]), *map(float, ca[i]), *map(float, cm[i]))
-            for i in range(len(lo))]
-    top_a, top_m = augmented_integrals(z, mf_j[None, :], np.array([[1.0]]))
-    coef.append((float(u[-1]), 0.0, float(top_a[0]), 0.0, 0.0, 0.0, float(top_m[0]), 0.0, 0.0, 0.0))
-    return edges.tolist(), coef
-
-
 def _fit_cubics(edges: np.ndarray, f) -> list:
     """(lo, 1/width, 4 area coefficients, 4 moment coefficients) per interval of `edges`."""
     lo, hi = edges[:-1], edges[1:]
@@ -68,8 +54,20 @@ def _fit_cubics(edges: np.ndarray, f) -> list:
     area, moment = f(c.ravel())
     ca = area.reshape(-1, 4) @ _VANDER_INV.T
     cm = moment.reshape(-1, 4) @ _VANDER_INV.T
+    at_zero = lo == 0.0
+    ca[at_zero, 0] = cm[at_zero, 0] = 0.0   # exactly 0 at cut 0: keeps tiny areas relatively exact
     return [(float(lo[i]), 1.0 / float(hi[i] - lo[i]), *map(float, ca[i]), *map(float, cm[i]))
             for i in range(len(lo))]
+
+
+def _isolated_table(z: np.ndarray, mf_j: np.ndarray) -> Tuple[list, list]:
+    """Piecewise-cubic (in the cut) area and moment of one clipped set alone."""
+    u = np.unique(mf_j[mf_j > 0.0])
+    edges = np.concatenate([[0.0], u])
+    coef = _fit_cubics(edges, lambda c: augmented_integrals(z, mf_j[None, :], c[:, None]))
+    top_a, top_m = augmented_integrals(z, mf_j[None, :], np.array([[1.0]]))
+    coef.append((float(u[-1]), 0.0, float(top_a[0]), 0.0, 0.0, 0.0, float(top_m[0]), 0.0, 0.0, 0.0))
+    return edges.tolist(), coef
 
 
 class SevenSetCentroid:
@@ -173,6 +171,9 @@ class SevenSetCentroid:
         iso, mid_cell, z, z0, inv_h, h = self.iso, self.mid_cell, self.z, self.z0, self.inv_h, self.h
         over_a, over_b, over_ab, over_full = self.overlap_a, self.overlap_b, self.overlap_ab, self.overlap_full
         foot_rise, foot_fall, peak_thr = self.rise_thr, self.fall_thr, self.peak_thr
+        foot_any = [max(a, b) for a, b in zip(foot_rise, foot_fall)]
+        iso_edges = [edges for edges, _ in iso]
+        iso_coef = [coef for _, coef in iso]
         generic = self._generic
 
         def fast(active: Sequence[int], cuts: Sequence[float]) -> float:
@@ -184,14 +185,14 @@ class SevenSetCentroid:
                 c = cuts[j]
                 if c <= 0.0:
                     continue
-                if c < foot_rise[j] and ((j > 0 and cuts[j - 1] > 0.0) or (j > 1 and cuts[j - 2] > 0.0)):
-                    return generic(cuts)
-                if c < foot_fall[j] and ((j < 6 and cuts[j + 1] > 0.0) or (j < 5 and cuts[j + 2] > 0.0)):
-                    return generic(cuts)
-                if c > peak_thr[j] and (cuts[j - 1] > 0.0 or cuts[j + 1] > 0.0):
-                    return generic(cuts)
-                edges, coef = iso[j]
-                lo, inv, a0, a1, a2, a3, m0, m1, m2, m3 = coef[bisect_left(edges, c) - 1]
+                if c < foot_any[j] or c > peak_thr[j]:   # a crossing may sit in a vertex cell
+                    if c < foot_rise[j] and ((j > 0 and cuts[j - 1] > 0.0) or (j > 1 and cuts[j - 2] > 0.0)):
+                        return generic(cuts)
+                    if c < foot_fall[j] and ((j < 6 and cuts[j + 1] > 0.0) or (j < 5 and cuts[j + 2] > 0.0)):
+                        return generic(cuts)
+                    if c > peak_thr[j] and (cuts[j - 1] > 0.0 or cuts[j + 1] > 0.0):
+                        return generic(cuts)
+                lo, inv, a0, a1, a2, a3, m0, m1, m2, m3 = iso_coef[j][bisect_left(iso_edges[j], c) - 1]
                 t = (c - lo) * inv
                 area += a0 + t * (a1 + t * (a2 + t * a3))
                 moment += m0 + t * (m1 + t * (m2 + t * m3))

@@ -68,7 +68,12 @@ def project(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt: 
 def guard_update(d0: float, k0: float, d: float, k: float, mode: str, m: float, psi: float,
                  dt: float, d_min: float, d_max: float, k_max: float) -> Tuple[float, float, bool, bool]:
     """Kernel of `step`: (d, k, violated, feasible)."""
-    if mode == "off" or satisfied(d0, k0, d, k, m, psi, dt):
+    if mode == "off":
+        return d, k, False, True
+    # `satisfied`, inlined: this runs every control period
+    scale = 1.0 + abs(k) + psi * abs(d) + abs(k0) + psi * abs(d0)
+    if d >= psi * m - _TOL * (1.0 + psi * m) and \
+            (1.0 - 2.0 * psi * dt) * k + psi * d <= k0 + psi * d0 + _TOL * scale:
         return d, k, False, True
     if mode == "monitor":
         return d, k, True, False

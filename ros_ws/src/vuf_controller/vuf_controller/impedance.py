@@ -48,10 +48,11 @@ def step(state: ImpedanceState, inputs: ImpedanceInputs, params, dt: float) -> T
 
 
 def derivative_update(f: float, f_filt: float, tau: float, dt: float) -> Tuple[float, float]:
-    """Filtered derivative s / (tau s + 1): returns (new low-pass state, df/dt estimate).
+    """Filtered derivative s / (tau s + 1): returns (new low-pass state z, df/dt estimate).
 
-    The estimate (f - z) / tau is the exact derivative of the low-pass z; z is advanced with the
-    exact discretisation of tau z' = f - z over dt.
+    z follows tau z' = f - z, discretised exactly over dt (zero-order hold on f); the estimate
+    is z's rate over the period, (z_new - z) / dt, which is unbiased on a ramp (slope exactly)
+    for any dt / tau.
     """
-    f_dot = (f - f_filt) / tau
-    return f_filt + (1.0 - math.exp(-dt / tau)) * (f - f_filt), f_dot
+    z = f_filt + (1.0 - math.exp(-dt / tau)) * (f - f_filt)
+    return z, (z - f_filt) / dt

@@ -55,8 +55,10 @@ class ControllerState:
     rejected: int = 0       # steps whose inputs were not finite (held)
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControllerInputs:
+    """One period's inputs (not frozen only because a frozen init costs 1 us per step)."""
+
     f: float                         # measured contact force, N (>= 0 when pressing)
     f_r: Optional[float] = None      # desired force, N (None: params.f_r)
     f_r_dot: float = 0.0             # its rate, N/s
@@ -104,6 +106,12 @@ def initial_state(params: ControllerParams) -> ControllerState:
 @lru_cache(maxsize=8)
 def _fuzzy(sigma_in: float, sigma_out: float, grid_points: int, rule_base: str):
     return fc1_for(sigma_in, sigma_out, grid_points), fc2_for(rule_base, grid_points).evaluate
+
+
+def prepare(params: ControllerParams) -> None:
+    """Build the fuzzy tables `params` needs (~0.6 s the first time in a process, 0.1 s for new
+    FC1 sigmas, ms for another rule base), so that the next `step` does not pay for it."""
+    _fuzzy(params.fc1_sigma_in, params.fc1_sigma_out, params.grid_points, params.rule_base)
 
 
 def _switched(state: ControllerState, params: ControllerParams) -> ControllerState:

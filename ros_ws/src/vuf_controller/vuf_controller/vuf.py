@@ -116,44 +116,86 @@ class Fc2:
                 mirror = all(tuple(sorted(6 - x for x in dc)) == kc for dc, kc in zip(d, k))
                 d_labels = tuple(sorted({x for dc in d for x in dc}))
                 k_labels = tuple(sorted({x for kc in k for x in kc}))
-                blocks.append((d, k, d_labels, k_labels, mirror))
+                single = all(len(c) <= 1 for c in d + k)
+                # one label (or -1) per cell and output: the common case, unrolled below
+                d1 = tuple(c[0] if c else -1 for c in d)
+                k1 = tuple(c[0] if c else -1 for c in k)
+                blocks.append((d, k, d_labels, k_labels, mirror, single, d1, k1))
         fast = self.centroid.fast
-        scale = 3.0 / U_INIT   # input position per unit of e / alpha, on the 0..6 label axis
+        step = U_INIT / 3.0
+        vertex = [(i - 3) * step for i in range(7)]          # as fuzzy.seven_sets defines them
+        inv_width = [1.0 / (vertex[i + 1] - vertex[i]) for i in range(6)]
+        scale = 1.0 / step
+        lo, hi = -U_INIT, U_INIT
 
         def evaluate(e: float, ec: float, alpha: float, beta1: float, beta2: float) -> Tuple[float, float]:
-            """FC2 at crisp inputs e, ec with universe scale alpha and output scales beta1, beta2."""
+            """FC2 at crisp inputs e, ec with universe scale alpha and output scales beta1, beta2.
+
+            Each input's block i (vertex[i] <= x <= vertex[i+1]) and its two memberships, measured
+            from their own vertex as the triangles define them (so 1e-12 keeps its precision)."""
             x = e / alpha
-            x = -U_INIT if x < -U_INIT else (U_INIT if x > U_INIT else x)
-            y = ec / alpha
-            y = -U_INIT if y < -U_INIT else (U_INIT if y > U_INIT else y)
-            p = (x + U_INIT) * scale
-            i = int(p)
+            x = lo if x < lo else (hi if x > hi else x)
+            i = int((x - lo) * scale)
             if i > 5:
                 i = 5
-            t = p - i
-            p = (y + U_INIT) * scale
-            j = int(p)
+            if x < vertex[i]:
+                i -= 1
+            elif x > vertex[i + 1]:
+                i += 1
+            t0 = (vertex[i + 1] - x) * inv_width[i]
+            t = (x - vertex[i]) * inv_width[i]
+            y = ec / alpha
+            y = lo if y < lo else (hi if y > hi else y)
+            j = int((y - lo) * scale)
             if j > 5:
                 j = 5
-            u = p - j
-            t0 = 1.0 - t
-            u0 = 1.0 - u
-            d, k, d_labels, k_labels, mirror = blocks[j * 6 + i]
-            strengths = (t0 if t0 < u0 else u0, t0 if t0 < u else u, t if t < u0 else u0, t if t < u else u)
+            if y < vertex[j]:
+                j -= 1
+            elif y > vertex[j + 1]:
+                j += 1
+            u0 = (vertex[j + 1] - y) * inv_width[j]
+            u = (y - vertex[j]) * inv_width[j]
+            d, k, d_labels, k_labels, mirror, single, d1, k1 = blocks[j * 6 + i]
+            w0 = t0 if t0 < u0 else u0      # cell (e = i,   ec = j)
+            w1 = t0 if t0 < u else u        # cell (e = i,   ec = j+1)
+            w2 = t if t < u0 else u0        # cell (e = i+1, ec = j)
+            w3 = t if t < u else u          # cell (e = i+1, ec = j+1)
             cd = [0.0] * 7
-            ck = [0.0] * 7
-            for n in range(4):
-                w = strengths[n]
-                if w > 0.0:
-                    for lab in d[n]:
+            if single:
+                a, b, c, g = d1
+                if a >= 0 and w0 > cd[a]:
+                    cd[a] = w0
+                if b >= 0 and w1 > cd[b]:
+                    cd[b] = w1
+                if c >= 0 and w2 > cd[c]:
+                    cd[c] = w2
+                if g >= 0 and w3 > cd[g]:
+                    cd[g] = w3
+                dd = fast(d_labels, cd) if d_labels else 0.0
+                if mirror:
+                    return beta1 * dd, -beta2 * dd
+                ck = [0.0] * 7
+                a, b, c, g = k1
+                if a >= 0 and w0 > ck[a]:
+                    ck[a] = w0
+                if b >= 0 and w1 > ck[b]:
+                    ck[b] = w1
+                if c >= 0 and w2 > ck[c]:
+                    ck[c] = w2
+                if g >= 0 and w3 > ck[g]:
+                    ck[g] = w3
+            else:
+                ck = [0.0] * 7
+                for w, dc, kc in zip((w0, w1, w2, w3), d, k):
+                    for lab in dc:
                         if w > cd[lab]:
                             cd[lab] = w
-                    for lab in k[n]:
+                    for lab in kc:
                         if w > ck[lab]:
                             ck[lab] = w
-            dd = fast(d_labels, cd) if d_labels else 0.0
-            if mirror:
-                return beta1 * dd, -beta2 * dd
+                dd = fast(d_labels, cd) if d_labels else 0.0
+                if mirror:
+                    return beta1 * dd, -beta2 * dd
             dk = fast(k_labels, ck) if k_labels else 0.0
             return beta1 * dd, beta2 * dk
 

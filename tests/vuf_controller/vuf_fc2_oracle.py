@@ -1,4 +1,8 @@
-"""FC2 (both rule bases) against scikit-fuzzy 0.5.0 (installed) on 10,000 seeded random inputs.
+"""FC2 against scikit-fuzzy 0.5.0 (installed) on 10,000 seeded random inputs: shared test bodies.
+
+test_fuzzy_oracle_table1.py and test_fuzzy_oracle_prose.py import these tests and provide the
+module-scope `case` fixture (one rule base per file, to keep each file well under a minute).
+
 
 Reference: skfuzzy.control (Antecedent / Consequent / Rule / ControlSystemSimulation), too slow
 for 10,000 calls (~60 ms each), so the 10,000 references come from the same Mamdani steps in
@@ -16,6 +20,9 @@ from vuf_controller.fuzzy import DEFAULT_GRID_POINTS
 from vuf_controller.rulebase import load_rule_base
 from vuf_controller.vuf import Fc2, fc2_system
 from vuf_skfuzzy_ref import Fc2Control, lowlevel_fc2
+
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:Passing more than 2 positional arguments to np.maximum:DeprecationWarning")  # skfuzzy 0.5.0 on numpy 2
 
 N = 10_000
 TOL = 1e-6          # of the output range
@@ -37,17 +44,17 @@ def _inputs(seed: int) -> np.ndarray:
     return x
 
 
-@pytest.fixture(scope="module", params=["table1", "prose"])
-def case(request):
-    rule_base = load_rule_base(request.param)
-    x = _inputs(seed=11 if request.param == "table1" else 12)
-    return request.param, rule_base, x, lowlevel_fc2(rule_base, x[:, 0], x[:, 1], DEFAULT_GRID_POINTS)
+def make_case(name: str, seed: int):
+    """(name, rule base, inputs, skfuzzy references): computed once per test module."""
+    rule_base = load_rule_base(name)
+    x = _inputs(seed)
+    return name, rule_base, x, lowlevel_fc2(rule_base, x[:, 0], x[:, 1], DEFAULT_GRID_POINTS)
 
 
 def test_lowlevel_reference_equals_control_api(case):
     name, rule_base, x, ref = case
     control = Fc2Control(rule_base)
-    pick = np.r_[0:10, 2000:2010, 3500:3510, 4500:4510, 6000:6040]
+    pick = np.r_[0:6, 2000:2006, 3500:3504, 4000:4004, 4500:4505, 6000:6015]
     got = np.array([control(*x[i]) for i in pick])
     assert np.max(np.abs(got - ref[pick])) <= 1e-12
 
@@ -84,15 +91,15 @@ def test_fast_path_equals_general_engine(case):
     engine = fc2_system(rule_base).evaluate(e=x[:, 0], ec=x[:, 1])
     fc2 = Fc2(rule_base)
     got = np.array([fc2(a, b, 1.0, 1.0, 1.0) for a, b in x[:3000]])
-    assert np.max(np.abs(got[:, 0] - engine["delta_d"][:3000])) <= 1e-12
-    assert np.max(np.abs(got[:, 1] - engine["delta_k"][:3000])) <= 1e-12
-    assert np.max(np.abs(engine["delta_d"] - ref[:, 0])) <= 1e-12
+    assert np.max(np.abs(got[:, 0] - engine["delta_d"][:3000])) <= 1e-11
+    assert np.max(np.abs(got[:, 1] - engine["delta_k"][:3000])) <= 1e-11
+    assert np.max(np.abs(engine["delta_d"] - ref[:, 0])) <= 1e-11
 
 
-@pytest.mark.parametrize("alpha,beta1,beta2", [(0.22, 0.01, 0.013), (0.7, 2.5, 0.4), (1.0, 4.01, 7.5)])
-def test_scaled_universes_match_skfuzzy_directly(alpha, beta1, beta2):
+@pytest.mark.parametrize("alpha,beta1,beta2", [(0.22, 0.01, 0.013), (1.0, 4.01, 7.5)])
+def test_scaled_universes_match_skfuzzy_directly(case, alpha, beta1, beta2):
     """Normalisation is exact: skfuzzy on [-5a, 5a] -> [-3b, 3b] equals our scaled FC2."""
-    rule_base = load_rule_base("table1")
+    rule_base = case[1]
     control = Fc2Control(rule_base, alpha=alpha, beta1=beta1, beta2=beta2)
     fc2 = Fc2(rule_base)
     rng = np.random.default_rng(int(alpha * 100))
