@@ -123,10 +123,26 @@ def _result_line(prefix: str, result: Any) -> str:
     return prefix + (": " + result.reason if result.reason else "")
 
 
+def widen_to_declared(param, declared_type: int):
+    """`60` for a double parameter is 60.0 (an integer is exactly representable): ros2cli would
+    refuse it with "Wrong parameter type"; nothing else is converted."""
+    from rcl_interfaces.msg import ParameterType
+
+    v = param.value
+    if declared_type == ParameterType.PARAMETER_DOUBLE and v.type == ParameterType.PARAMETER_INTEGER:
+        v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, float(v.integer_value)
+    elif declared_type == ParameterType.PARAMETER_DOUBLE_ARRAY and v.type == ParameterType.PARAMETER_INTEGER_ARRAY:
+        v.type, v.double_array_value = ParameterType.PARAMETER_DOUBLE_ARRAY, [float(x) for x in v.integer_array_value]
+    return param
+
+
 @verb
 def param_set(args: argparse.Namespace) -> int:
     with CliNode() as cli:
-        (result,) = _client(cli, args).set([parameter(args.parameter_name, args.value)])
+        client = _client(cli, args)
+        value = parameter(args.parameter_name, args.value)
+        (descriptor,) = client.describe([args.parameter_name])
+        (result,) = client.set([widen_to_declared(value, descriptor.type)])
     if result.successful:
         print(_result_line("Set parameter successful", result))
         return 0

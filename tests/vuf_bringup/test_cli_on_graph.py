@@ -1,0 +1,99 @@
+"""The vuf verbs on our running graph: param set/get on /impedance_controller changes d in
+/impedance/state from the next step; echo of /ft_sensor/wrench parses back to the published
+values; hz of /joint_states reads 500 Hz +- 5 % in real-time mode."""
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+from geometry_msgs.msg import WrenchStamped
+from std_msgs.msg import Float64MultiArray
+
+from vuf_msgs_py import messages, state_layout, topics
+from vuf_msgs_py.qos import qos_for
+
+VUF = str(Path(sys.executable).with_name("vuf"))
+STEP = 0.002
+
+
+def _vuf(*args, timeout=60):
+    return subprocess.run([VUF, *args], capture_output=True, text=True, timeout=timeout, env=dict(os.environ))
+
+
+def _spin_until(executor, predicate, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        executor.spin_once(timeout_sec=0.02)
+
+
+def _graph(launch, *arm_args):
+    launch.start("impedance_controller", "-p", "use_sim_time:=true", "-p", "strategy:=constant")
+    launch.start("ik_pid", "-p", "use_sim_time:=true")
+    return launch.start("arm_sim", *arm_args)
+
+
+def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
+    _context, node, executor = ros_probe
+    states, wrenches = [], {}
+    node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE,
+                             lambda m: states.append(state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
+    node.create_subscription(WrenchStamped, topics.WRENCH,
+                             lambda m: wrenches.__setitem__(messages.stamp_ns(m.header.stamp), m), qos_for(topics.WRENCH))
+    _graph(launch)
+    _spin_until(executor, lambda: len(states) > 20, 30.0, "controller states")
+
+    result = _vuf("param", "set", "/impedance_controller", "d", "60")
+    assert result.returncode == 0 and "Set parameter successful" in result.stdout, result
+    at_reply = states[-1]["t"]
+    _spin_until(executor, lambda: states[-1]["t"] > at_reply + 20 * STEP, 30.0, "states after the change")
+    first_new = next(s["t"] for s in states if s["d"] == 60.0)
+    assert all(s["d"] == 40.0 for s in states if s["t"] < first_new)
+    assert all(s["d"] == 60.0 for s in states if s["t"] >= first_new)
+    assert first_new <= at_reply + 2 * STEP + 1e-12
+
+    got = _vuf("param", "get", "/impedance_controller", "d")
+    assert got.returncode == 0 and got.stdout.strip() == "Double value is: 60.0", got
+
+    refused = _vuf("param", "set", "/impedance_controller", "d", "-3.0")
+    assert refused.returncode != 0
+    assert "Setting parameter failed" in refused.stdout + refused.stderr
+    assert re.search(r"d.*(range|-3)", refused.stdout + refused.stderr), refused
+
+    echo = subprocess.Popen([VUF, "topic", "echo", topics.WRENCH, "--once"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    while echo.poll() is None:  # keep our probe's executor going while the graph runs
+        executor.spin_once(timeout_sec=0.02)
+    out, err = echo.communicate()
+    assert echo.returncode == 0, err
+    doc = yaml.safe_load(out.split("---")[0])
+    stamp = doc["header"]["stamp"]["sec"] * 1_000_000_000 + doc["header"]["stamp"]["nanosec"]
+    _spin_until(executor, lambda: stamp in wrenches, 10.0, "the echoed sample at the probe")
+    published = wrenches[stamp]
+    assert doc["header"]["frame_id"] == published.header.frame_id == "base_link"
+    for axis in "xyz":
+        assert doc["wrench"]["force"][axis] == getattr(published.wrench.force, axis)
+        assert doc["wrench"]["torque"][axis] == getattr(published.wrench.torque, axis)
+
+
+def test_hz_of_joint_states_in_realtime_mode(launch):
+    _graph(launch, "-p", "mode:=realtime", "-p", "dt:=0.002")
+    hz = subprocess.Popen([VUF, "topic", "hz", topics.JOINT_STATES, "--window", "500"], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        rates, deadline = [], time.monotonic() + 60.0
+        while len(rates) < 4 and time.monotonic() < deadline:
+            line = hz.stdout.readline()
+            match = re.match(r"average rate: ([0-9.]+)", line.strip())
+            if match:
+                rates.append(float(match.group(1)))
+    finally:
+        hz.send_signal(2)
+        hz.communicate(timeout=10)
+    assert len(rates) >= 4, rates
+    # the first report may include discovery; the later ones are the steady rate
+    for rate in rates[1:]:
+        assert abs(rate - 500.0) <= 25.0, rates
