@@ -2,38 +2,23 @@
 always stopped and reaped."""
 from __future__ import annotations
 
-import fcntl
 import os
-import random
 from pathlib import Path
 from typing import Iterator, List
 
 import pytest
 
+from vuf_bringup.orchestrator import lock_domain
 from vuf_bringup.process import NodeProcess, executable_command, isolated_env, wait_for_nodes
 
 REPO = Path(__file__).resolve().parents[1]
 _started: List[NodeProcess] = []
 
 
-def _lock_domain() -> tuple:
-    """Hold an exclusive lock on a free ROS domain id, so parallel test runs never share one."""
-    ids = list(range(1, 101))
-    random.shuffle(ids)
-    for domain_id in ids:
-        handle = open(f"/tmp/vuf-ros-domain-{domain_id}.lock", "w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain_id, handle
-        except OSError:
-            handle.close()
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100: too many parallel test runs")
-
-
 @pytest.fixture
 def ros_domain(monkeypatch) -> Iterator[int]:
     """A ROS_DOMAIN_ID of this test's own, discovery limited to localhost."""
-    domain_id, handle = _lock_domain()
+    domain_id, handle = lock_domain()
     for key, value in isolated_env(domain_id, base={}).items():
         monkeypatch.setenv(key, value)
     monkeypatch.setenv("AMENT_PREFIX_PATH", os.environ.get("AMENT_PREFIX_PATH") or str(Path(os.sys.prefix)))

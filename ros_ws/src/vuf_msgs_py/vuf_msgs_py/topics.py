@@ -21,7 +21,7 @@ class QoSSpec:
     history: str = "keep_last"
 
 
-RELIABLE = QoSSpec(depth=1000)  # lockstep bursts never overrun a slower reader
+RELIABLE = QoSSpec(depth=20000)  # a 40 s run at 500 Hz: a lagging recorder never loses a sample
 CLOCK = QoSSpec(depth=1, reliability="best_effort")
 LATCHED = QoSSpec(depth=1, durability="transient_local")
 
