@@ -4,10 +4,16 @@ Lockstep (default): publish the state of step k stamped t_k, wait for the torque
 integrate to t_(k+1), publish again; a command that does not come within `command_timeout`
 is a counted miss (the last torque is held). Realtime: step on a wall timer at 1/dt with
 whatever torque last arrived.
+
+A command with the wrong joint names or length, or a non-finite torque, is refused: zero
+torque for that step only (the last good torque stays what a miss holds), counted, and
+reported on /diagnostics at once when refusals start or their reason changes, then with the
+periodic report (every 1 s of sim time).
 """
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import time
 
 from rclpy.duration import Duration
@@ -64,12 +70,19 @@ class ArmSimNode(Node):
         self.sent_at = 0.0
         self.pending_tau = None  # realtime: last accepted torque and whether it answered the last state
         self.in_time = 0
+        self.reported_refusal = ""  # reason of the last refusal reported at once
+        self.reported_at = None  # step of that report
         self.diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / self.sim.sim_params.dt)))
         if self.sim.sim_params.mode == "lockstep":
             self.create_timer(0.005, self._on_lockstep_timer)
         else:
             self.started = False
             self.create_timer(self.sim.sim_params.dt, self._on_realtime_tick)
+        unknown = sorted(set(getattr(self, "_parameter_overrides", {})) - set(getattr(self, "_parameters", {})))
+        if unknown:  # ROS ignores them silently: a typo would go unnoticed
+            near = {n: difflib.get_close_matches(n, list(self._parameters), n=1) for n in unknown}
+            raise ValueError("arm_sim: unknown parameter(s) " + ", ".join(
+                f"{n!r}" + (f" (did you mean {near[n][0]!r}?)" if near[n] else "") for n in unknown))
 
     def _publisher(self, msg_type, name):
         return self.create_publisher(msg_type, name, qos_for(name))
@@ -102,17 +115,27 @@ class ArmSimNode(Node):
         check = check_torque(msg.name, msg.effort)
         if self.sim.sim_params.mode == "realtime":
             if check.ok:
-                self.pending_tau = (check.tau, stamp == self.sim.t_ns)
+                self.pending_tau = (check.tau, stamp == self.sim.t_ns, True)
             else:
-                self.pending_tau = (self.sim.refuse(check.reason), False)
-                self._publish_diagnostics()
+                self.pending_tau = (self.sim.refuse(check.reason), False, False)
+                self._report_refusal(check.reason)
             return
         if self.awaiting is None or stamp != self.awaiting:
             return  # an answer to a state we no longer wait for (after a miss)
         if check.ok:
             self._step(check.tau)
         else:
-            self._step(self.sim.refuse(check.reason), hold=False)
+            zero = self.sim.refuse(check.reason)
+            self._report_refusal(check.reason)
+            self._step(zero, hold=False)
+
+    def _report_refusal(self, reason: str) -> None:
+        """Report at once (after counting) when refusals start (none reported at once for the
+        last second of sim time) or their kind changes; the periodic report has the counts."""
+        kind = reason.split(" ", 2)[:2]
+        if self.reported_at is None or self.sim.k - self.reported_at >= self.diag_every \
+                or kind != self.reported_refusal.split(" ", 2)[:2]:
+            self.reported_refusal, self.reported_at = reason, self.sim.k
             self._publish_diagnostics()
 
     def _step(self, tau, hold: bool = True) -> None:
@@ -130,10 +153,10 @@ class ArmSimNode(Node):
             self.started = True
             self._publish_state()
             return
-        tau, in_time = (None, False) if self.pending_tau is None else self.pending_tau
+        tau, in_time, hold = (None, False, True) if self.pending_tau is None else self.pending_tau
         self.in_time += int(in_time)
         self.pending_tau = None
-        self.sim.advance(tau)
+        self.sim.advance(tau, hold=hold)
         if self.sim.finished:
             self._finish()
         else:
@@ -153,11 +176,12 @@ class ArmSimNode(Node):
 
     def _publish_diagnostics(self) -> None:
         sim = self.sim
-        level = 0 if sim.misses == 0 and sim.refused == 0 else 1
-        text = "ok" if level == 0 else f"{sim.misses} missed commands, {sim.refused} refused" + (
-            f"; last refused: {sim.last_refusal}" if sim.last_refusal else "")
+        refused = sim.refused
+        level = 0 if sim.misses == 0 and refused == 0 else 1
+        text = "ok" if level == 0 else f"{sim.misses} missed commands, {refused} refused" + (
+            f" (zero torque for each); last refused: {sim.last_refusal}" if sim.last_refusal else "")
         values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
-                  "refused_commands": sim.refused, "in_contact": bool(sim.output.in_contact),
+                  "refused_commands": refused, "in_contact": bool(sim.output.in_contact),
                   "mode": sim.sim_params.mode, "in_time": self.in_time}
         self.pub_diag.publish(messages.diagnostic_array(sim.t_ns, [("arm_sim", level, text, values)]))
 

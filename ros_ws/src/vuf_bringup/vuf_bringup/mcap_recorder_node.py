@@ -5,14 +5,23 @@ a rosbag2 directory (metadata.yaml + one chunked, indexed MCAP file) written by
 `vuf_bringup.bag.BagWriter`, flushed chunk by chunk so a crash loses at most the open chunk.
 Log times are sim time (the node runs with use_sim_time, as `ros2 bag record --use-sim-time`).
 `~/stats` (std_srvs/Trigger) answers with the per-topic counts as JSON.
+
+Crash safety: chunks close by size and every `flush_interval_s` of sim time, and a wall-clock
+timer closes an open chunk that has waited `flush_interval_s` of wall time (a stalled clock
+must not keep messages off the disk). SIGKILL loses at most the open chunk (the bag reads up
+to the last finished one; `vuf bag recover` indexes it); SIGINT and SIGTERM close the bag
+completely (summary, indexes, final metadata.yaml).
 """
 from __future__ import annotations
 
 import dataclasses
 import json
+import signal
+import sys
 from dataclasses import dataclass, field
 from typing import Tuple
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
@@ -22,6 +31,8 @@ from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import to_rclpy
 from vuf_msgs_py.runtime import run_node
 from vuf_msgs_py.topics import message_class
+
+from vuf_controller.safety import refuse_unknown_parameters
 
 from .bag.writer import BagWriter, WriterOptions
 
@@ -70,7 +81,20 @@ class McapRecorderNode(Node):
                                      _recording_qos(spec.qos), raw=True)
         # Services
         self.create_service(Trigger, "~/stats", self._on_stats)
+        # Timers (wall clock: bounds what a crash loses while the sim clock stands still)
+        self._flushed_seen = 0
+        if p.flush_interval_s > 0.0:
+            self.create_timer(p.flush_interval_s, self._on_flush_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        refuse_unknown_parameters(self)
+        # SIGINT/SIGTERM end the spin loop between callbacks (run_node closes the bag then):
+        # rclpy's handlers would raise KeyboardInterrupt inside a callback, between the MCAP
+        # write and the count, and the final metadata.yaml would miss that message.
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_stop_signal)
         self.get_logger().info(f"recording {len(p.topics)} topics to {p.output}")
+
+    def _on_stop_signal(self, _signum, _frame) -> None:
+        self.finished = True
 
     def _callback(self, name: str):
         clock = self.get_clock()
@@ -78,6 +102,13 @@ class McapRecorderNode(Node):
         def record(data: bytes) -> None:
             self.writer.write(name, data, clock.now().nanoseconds)
         return record
+
+    def _on_flush_timer(self) -> None:
+        """Close the open chunk if no chunk closed since the last tick."""
+        flushed = sum(self.writer.flushed_counts.values())
+        if flushed == self._flushed_seen and not self.writer.closed and self.writer.message_count > flushed:
+            self.writer.flush()
+        self._flushed_seen = sum(self.writer.flushed_counts.values())
 
     def _on_stats(self, _request, response):
         response.success = True
@@ -87,7 +118,8 @@ class McapRecorderNode(Node):
     def close(self) -> None:
         if not self.writer.closed:
             self.writer.close()
-            self.get_logger().info(f"bag closed: {sum(self.writer.counts.values())} messages")
+            # print, not the logger: after SIGINT/SIGTERM the context (and /rosout) is gone
+            print(f"[mcap_recorder] bag closed: {sum(self.writer.counts.values())} messages", file=sys.stderr)
 
 
 def main(args=None) -> int:

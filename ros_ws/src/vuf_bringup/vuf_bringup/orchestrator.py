@@ -5,14 +5,21 @@ does not step before every endpoint of the chain is matched (its `wait_for_match
 message of the run is published to a reader that is not there yet. arm_sim exits when the
 scenario's sim duration is done; the recorder is stopped once it holds every message, then
 the rest. If any node dies, the others are stopped within seconds and the run fails naming
-the node and the tail of its stderr.
+the node and the tail of its stderr. SIGINT (or SIGTERM) to the orchestrator stops every node
+within 3 s (SIGINT to all at once, then SIGTERM, then SIGKILL) and re-raises KeyboardInterrupt;
+the recorder, stopped with SIGINT, closes the bag completely (summary and metadata.yaml). A
+second Ctrl-C or a SIGTERM during that clean-up is ignored, so it cannot leave nodes behind.
 """
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
 import random
+import signal
+import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -132,20 +139,28 @@ class GraphRun:
         executor.add_node(probe)
         start = time.monotonic()
         try:
-            self._start(env, params, probe, executor, ("mcap_recorder", "impedance_controller", "ik_pid"))
-            self._start(env, params, probe, executor, ("arm_sim",))
-            self._wait_for_arm_sim(probe, executor)
-            counts = self._drain_recorder(probe, executor)
+            with _signals_as_interrupt():
+                self._start(env, params, probe, executor, ("mcap_recorder", "impedance_controller", "ik_pid"))
+                self._start(env, params, probe, executor, ("arm_sim",))
+                self._wait_for_arm_sim(probe, executor)
+                counts = self._drain_recorder(probe, executor)
             self._stop_all()
             wall = time.monotonic() - start
             return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts)
+        except KeyboardInterrupt:
+            with _ignoring_stop_signals():
+                stopped = self._stop_all()
+            print(f"interrupted: stopped {', '.join(r.name + ' (' + r.signal_used + ')' for r in stopped) or 'no nodes'}"
+                  f"; bag so far: {self.bag_dir}", file=sys.stderr)
+            raise
         finally:
-            self._stop_all()
-            executor.shutdown()
-            probe.destroy_node()
-            context.try_shutdown()
-            if lock is not None:
-                lock.close()
+            with _ignoring_stop_signals():
+                self._stop_all()
+                executor.shutdown()
+                probe.destroy_node()
+                context.try_shutdown()
+                if lock is not None:
+                    lock.close()
 
     def _start(self, env, params, probe, executor, names) -> None:
         for name in names:
@@ -210,5 +225,40 @@ class GraphRun:
             raise NodeDied("mcap_recorder", result.returncode, self.processes["mcap_recorder"].stderr_tail())
         return counts
 
-    def _stop_all(self) -> None:
-        stop_many([p for p in self.processes.values() if p.popen.returncode is None])
+    def _stop_all(self) -> List:
+        return stop_many([p for p in self.processes.values() if p.popen.returncode is None])
+
+
+@contextlib.contextmanager
+def _signals_as_interrupt():
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the run loop. Python's own handlers replace
+    rclpy's, which would shut the probe's context down first: a call on it could then fail with
+    an RCLError instead (exit code 1, not 130) and skip the orderly stop. Main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(_signum, _frame):
+        raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:  # None: the previous handler was not set from Python (rclpy's own)
+        signal.signal(signal.SIGTERM, previous[signal.SIGTERM] or signal.SIG_DFL)
+        signal.signal(signal.SIGINT, previous[signal.SIGINT] or signal.default_int_handler)
+
+
+@contextlib.contextmanager
+def _ignoring_stop_signals():
+    """Clean-up that a second Ctrl-C or a SIGTERM must not interrupt (it would leave nodes
+    running; SIGKILL still ends it)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous[signal.SIGTERM] or signal.SIG_DFL)
+        signal.signal(signal.SIGINT, previous[signal.SIGINT] or signal.default_int_handler)

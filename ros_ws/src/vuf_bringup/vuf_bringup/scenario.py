@@ -96,6 +96,27 @@ def _section_values(params: Any, section: str) -> Dict[str, Any]:
             for f in dataclasses.fields(params) if f.name not in skip}
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """safe_load that refuses a key given twice in one mapping (YAML keeps the last silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _value in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} given twice", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _yaml(text: str, where: str) -> Any:
+    try:
+        return yaml.load(text, Loader=_StrictLoader)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{where}: not valid YAML: {' '.join(str(exc).split())}") from None
+
+
 def shipped() -> List[str]:
     """Names of the scenarios shipped with vuf_bringup."""
     folder = resources.files("vuf_bringup") / "scenarios"
@@ -113,7 +134,7 @@ def _read(name_or_path: str) -> Tuple[Dict[str, Any], str]:
             raise ValueError(f"unknown scenario {name_or_path!r}: expected a YAML file or one of {shipped()}")
         text = (resources.files("vuf_bringup") / "scenarios" / f"{name_or_path}.yaml").read_text()
         source = f"vuf_bringup/scenarios/{name_or_path}.yaml"
-    data = yaml.safe_load(text) or {}
+    data = _yaml(text, f"scenario {source}") or {}
     if not isinstance(data, dict):
         raise ValueError(f"scenario {source}: expected a mapping at the top level, got {type(data).__name__}")
     return data, source
@@ -127,7 +148,7 @@ def parse_override(text: str) -> Tuple[List[str], Any]:
     parts = [p for p in key.strip().split(".")]
     if not all(parts):
         raise ValueError(f"--set {text!r}: bad key {key!r}")
-    return parts, yaml.safe_load(raw) if raw.strip() else ""
+    return parts, _yaml(raw, f"--set {text!r}") if raw.strip() else ""
 
 
 def apply_overrides(data: Dict[str, Any], overrides: Sequence[str]) -> Dict[str, Any]:
@@ -164,7 +185,11 @@ def _build(cls: Any, section: str, values: Mapping[str, Any], source: str) -> An
         if reason:
             raise ValueError(f"scenario {source}: {reason}")
     try:
-        return dataclasses.replace(instance, **fixed)
+        built = dataclasses.replace(instance, **fixed)
+        validate = getattr(built, "validate", None)
+        if callable(validate):  # relations between fields (d_min <= d_max, ...), as the nodes check them
+            validate()
+        return built
     except (ValueError, TypeError) as exc:
         raise ValueError(f"scenario {source}: section {section or 'top level'!r}: {exc}") from None
 
@@ -189,6 +214,17 @@ def _typed(spec, value: Any, where: str, source: str) -> Any:
     return value
 
 
+def _check_timing(run: RunParams, source: str) -> None:
+    """dt must be a whole number of nanoseconds (sim time is an integer count of them) and the
+    run at least one step long."""
+    dt_ns = round(run.dt * 1e9)
+    if abs(dt_ns - run.dt * 1e9) > 1e-3:
+        raise ValueError(f"scenario {source}: dt = {run.dt!r} s: expected a whole number of nanoseconds")
+    if run.duration < run.dt:
+        raise ValueError(f"scenario {source}: duration = {run.duration!r} s: expected at least one step "
+                         f"of dt = {run.dt!r} s")
+
+
 def load(name_or_path: str, overrides: Sequence[str] = (), strategy: Optional[str] = None,
          duration: Optional[float] = None) -> Scenario:
     """Load a shipped scenario by name or a YAML file, apply --set overrides and validate."""
@@ -200,6 +236,7 @@ def load(name_or_path: str, overrides: Sequence[str] = (), strategy: Optional[st
         data["duration"] = duration
     top = {k: v for k, v in data.items() if k not in SECTIONS}
     run = _build(RunParams, "", top, source)
+    _check_timing(run, source)
     built = {section: _build(cls, section, data.get(section) or {}, source) for section, cls in SECTIONS.items()}
     task = built["task"]
     controller = built["controller"]

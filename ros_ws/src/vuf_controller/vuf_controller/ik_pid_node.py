@@ -3,6 +3,15 @@
 Lockstep: the torque for the joint state stamped t_k is computed once the offset stamped t_k
 has arrived too, and is stamped t_k. Realtime: every joint state is answered at once with
 the latest offset.
+
+Failing safe (DESIGN §9): a joint state whose newest offset is older than `input_timeout` of
+sim time (the controller stopped answering) is answered at once with the joints held with
+damping (`InnerLoop.hold`); in lockstep that happens when arm_sim, missing our commands,
+steps on with held torques. Joint states that stop while /clock goes on: each 2 ms sim-time
+tick publishes the hold torque of the last joint state, stamped with the clock. Malformed or
+non-finite inputs are dropped and counted; an unreachable target goes to the nearest
+reachable point and torques are saturated at the effort limits: all of it reported on
+/diagnostics when it starts and stops, and every 1 s of sim time while it lasts.
 """
 from __future__ import annotations
 
@@ -10,6 +19,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Tuple
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -20,6 +30,7 @@ from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
 from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
 
+from . import safety
 from .ik import IKParams
 from .inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from .pid import PIDParams
@@ -35,6 +46,10 @@ class IkPidParams:
     use_offset: bool = field(default=True, metadata={
         "description": "add /impedance/offset to the reference; false: follow the reference alone "
                        "(no impedance controller needed)"})
+    input_timeout: float = field(default=0.05, metadata={
+        "range": (1e-3, 60.0), "unit": "s",
+        "description": "sim time after which offsets or joint states are stale: the joints are held with "
+                       "damping (default 50 ms)"})
     wait_for_matches: Tuple[str, ...] = field(default=("/joint_torque_cmd=1",), metadata={
         "description": "publish nothing before these endpoints are matched ('/topic=n')", "read_only": True})
 
@@ -52,60 +67,153 @@ class IkPidNode(Node):
         self.joints = {}  # stamp -> (q, qd) waiting for its offset (lockstep)
         self.offsets = {}  # stamp -> delta_x waiting for its joint state (lockstep)
         self.latest_offset = 0.0
+        self.latest_offset_ns = None  # stamp of the newest offset
+        self.first_joint_ns = None
+        self.last_joint = None  # (stamp, q, qd) of the newest joint state
+        self.last_out_ns = -1
         self.dropped = 0
+        self.drop_reason = ""
+        self.t_dropped = -math.inf
+        self.holds = 0
+        self.hold_reason = ""
+        self.diag_gate = safety.DiagnosticsGate()
+        self.conditions = {}  # name -> (level, text, sim time last seen)
         # Publishers
         self.pub_torque = self.create_publisher(JointState, topics.TORQUE_CMD, qos_for(topics.TORQUE_CMD))
         self.pub_reference = self.create_publisher(PoseStamped, topics.REFERENCE_POSE, qos_for(topics.REFERENCE_POSE))
-        self.gate = MatchGate({topics.TORQUE_CMD: self.pub_torque, topics.REFERENCE_POSE: self.pub_reference},
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos_for(topics.DIAGNOSTICS))
+        self.gate = MatchGate({topics.TORQUE_CMD: self.pub_torque, topics.REFERENCE_POSE: self.pub_reference,
+                               topics.DIAGNOSTICS: self.pub_diag},
                               parse_match_requirements(self.params[""].wait_for_matches))
         # Subscriptions
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, qos_for(topics.JOINT_STATES))
         self.create_subscription(Vector3Stamped, topics.OFFSET, self._on_offset, qos_for(topics.OFFSET))
-        self.create_timer(0.002, self._flush)
+        # Timers (sim time with use_sim_time)
+        self.create_timer(0.002, self._on_tick)
+        safety.refuse_unknown_parameters(self)
 
     def _inner_params(self) -> InnerLoopParams:
         return InnerLoopParams(self.params["reference"], self.params["pid"], self.params["ik"])
 
     # Callbacks
     def _on_joints(self, msg: JointState) -> None:
+        stamp = messages.stamp_ns(msg.header.stamp)
         if list(msg.name) != list(JOINT_NAMES) or len(msg.position) != 6 or len(msg.velocity) != 6 \
                 or not messages.all_finite(list(msg.position) + list(msg.velocity)):
-            self.dropped += 1
+            self._drop(stamp, f"joint state: names {list(msg.name)}, {len(msg.position)} positions, "
+                              f"{len(msg.velocity)} velocities, finite: "
+                              f"{messages.all_finite(list(msg.position) + list(msg.velocity))}")
             return
-        stamp = messages.stamp_ns(msg.header.stamp)
+        if self.first_joint_ns is None:
+            self.first_joint_ns = stamp
         self.joints[stamp] = (list(msg.position), list(msg.velocity))
+        if self.last_joint is None or stamp > self.last_joint[0]:
+            self.last_joint = (stamp, self.joints[stamp][0], self.joints[stamp][1])
         self._flush()
 
     def _on_offset(self, msg: Vector3Stamped) -> None:
+        stamp = messages.stamp_ns(msg.header.stamp)
         if not math.isfinite(msg.vector.x):
-            self.dropped += 1
+            self._drop(stamp, f"non-finite offset {msg.vector.x!r}")
             return
         self.latest_offset = msg.vector.x
-        self.offsets[messages.stamp_ns(msg.header.stamp)] = msg.vector.x
+        if self.latest_offset_ns is None or stamp > self.latest_offset_ns:
+            self.latest_offset_ns = stamp
+        if self.params[""].lockstep:  # realtime pairs nothing: keeping them all grew ~50 MB/h
+            self.offsets[stamp] = msg.vector.x
         self._flush()
+
+    def _drop(self, stamp: int, reason: str) -> None:
+        self.dropped += 1
+        self.drop_reason = reason
+        self.t_dropped = messages.seconds(stamp)
+
+    def _offset_stale(self, stamp: int) -> bool:
+        """No offset for input_timeout of sim time before this joint state."""
+        newest = self.latest_offset_ns if self.latest_offset_ns is not None else self.first_joint_ns
+        return stamp - newest > self.params[""].input_timeout * 1e9
 
     def _flush(self) -> None:
         if not self.joints or not self.gate.ready():
             return
-        if not self.params[""].use_offset or not self.params[""].lockstep:
-            offset = self.latest_offset if self.params[""].use_offset else 0.0
-            for stamp in sorted(self.joints) if self.params[""].lockstep else [max(self.joints)]:
-                self._answer(stamp, *self.joints[stamp], offset)
+        p = self.params[""]
+        if not p.use_offset or not p.lockstep:
+            for stamp in sorted(self.joints) if p.lockstep else [max(self.joints)]:
+                if p.use_offset and self._offset_stale(stamp):
+                    self._hold(stamp, *self.joints[stamp], "stale offsets")
+                else:
+                    self._answer(stamp, *self.joints[stamp], self.latest_offset if p.use_offset else 0.0)
             self.joints.clear()
             return
         for stamp in sorted(self.joints):
             if stamp in self.offsets:
                 self._answer(stamp, *self.joints.pop(stamp), self.offsets.pop(stamp))
+            elif self._offset_stale(stamp):
+                self._hold(stamp, *self.joints.pop(stamp), "stale offsets")
         # Anything older than what we answered can never be paired any more.
         if len(self.joints) > 100 or len(self.offsets) > 100:
             self.joints = dict(sorted(self.joints.items())[-10:])
             self.offsets = dict(sorted(self.offsets.items())[-10:])
 
+    def _on_tick(self) -> None:
+        self._flush()
+        clock = self.get_clock()
+        if self.last_joint is None or not clock.ros_time_is_active or not self.gate.ready():
+            return  # staleness is judged in sim time only
+        now = clock.now().nanoseconds
+        if now > self.last_out_ns and now - self.last_joint[0] > self.params[""].input_timeout * 1e9:
+            # No joint state for input_timeout: hold at the last one, without advancing the PID.
+            _stamp, q, qd = self.last_joint
+            state = self.state
+            self._hold(now, q, qd, "stale joint states")
+            self.state = state
+
     def _answer(self, stamp: int, q, qd, delta_x: float) -> None:
         inputs = InnerLoopInputs(messages.seconds(stamp), q, qd, delta_x)
         self.state, out = self.loop.step(self.state, inputs, self._inner_params(), self.params[""].dt)
+        self._publish(stamp, out)
+
+    def _hold(self, stamp: int, q, qd, why: str) -> None:
+        inputs = InnerLoopInputs(messages.seconds(stamp), q, qd, 0.0)
+        self.state, out = self.loop.hold(self.state, inputs, self._inner_params(), self.params[""].dt, why)
+        self.holds += 1
+        self.hold_reason = why
+        self._publish(stamp, out)
+
+    def _publish(self, stamp: int, out) -> None:
+        self.last_out_ns = max(self.last_out_ns, stamp)
         self.pub_torque.publish(messages.joint_state(stamp, JOINT_NAMES, effort=out.tau))
         self.pub_reference.publish(messages.pose(stamp, out.p_ref, out.R_ref))
+        if out.hold or out.ik_reason or out.fault or True in out.saturated or self.diag_gate.key is not None \
+                or messages.seconds(stamp) - self.t_dropped < safety.DIAGNOSTICS_EVERY_S:
+            self._diagnose(stamp, out)
+
+    def _diagnose(self, stamp: int, out) -> None:
+        """A condition counts as active for DIAGNOSTICS_EVERY_S after it was last seen, so one
+        that flickers step by step is reported once, not at every change."""
+        t = messages.seconds(stamp)
+        seen = self.conditions
+        if out.hold:
+            seen["hold"] = (safety.STALE, f"STALE: {out.hold}: joints held with damping", t)
+        if out.ik_reason:
+            seen["ik"] = (safety.WARN, out.ik_reason, t)
+        if True in out.saturated:
+            joints = [JOINT_NAMES[i] for i, s in enumerate(out.saturated) if s]
+            seen["saturated"] = (safety.WARN, f"torque saturated at the effort limit on {joints}", t)
+        if out.fault:
+            seen["input"] = (safety.WARN, out.fault, t)
+        if self.dropped:
+            seen["dropped"] = (safety.WARN, f"dropped {self.dropped} inputs; last: {self.drop_reason}",
+                               self.t_dropped)
+        active = sorted(name for name, (_l, _m, t_seen) in seen.items() if t - t_seen < safety.DIAGNOSTICS_EVERY_S)
+        self.diag_gate, due = safety.diagnostics_due(self.diag_gate, t, tuple(active) or None)
+        if not due:
+            return
+        level = max((seen[name][0] for name in active), default=safety.OK)
+        text = "; ".join(seen[name][1] for name in active) or "ok"
+        values = {"sim_time_s": t, "dropped": self.dropped, "holds": self.holds, "ik_clamped": self.state.ik_clamped,
+                  "ik_failures": self.state.ik_failures, "tau": [round(v, 6) for v in out.tau]}
+        self.pub_diag.publish(messages.diagnostic_array(stamp, [("ik_pid", level, text, values)]))
 
 
 def main(args=None) -> int:

@@ -8,6 +8,11 @@
    no solution at all holds the last target;
 3. qd_des = finite difference of the IK target over dt (velocity feed-forward);
 4. joint PID with gravity feed-forward G(q) from the model (Pinocchio).
+
+`hold` is what ik_pid runs on stale input (DESIGN §9): the joints held at the last IK target
+with damping (PID to that target with qd_des = 0); the next `step` after a hold starts with
+qd_des = 0, so resuming does not kick. Nothing non-finite leaves either: a non-finite PID
+result (a corrupted state) restarts the PID and commands the clamped gravity torque.
 """
 from __future__ import annotations
 
@@ -21,6 +26,7 @@ from vuf_arm_sim.dynamics import ArmDynamics
 from vuf_arm_sim.model import DEFAULT_ARM
 
 from . import pid
+from .pid import N_JOINTS
 from .ik import ArmIK, IKParams
 from .reference import ReferenceParams, reference_pose
 
@@ -38,6 +44,7 @@ class InnerLoopState:
     q_des: Optional[Tuple[float, ...]] = None  # last IK target
     ik_failures: int = 0
     ik_clamped: int = 0
+    q_hold: Optional[Tuple[float, ...]] = None  # target held on stale input (None: not holding)
 
 
 @dataclass(frozen=True)
@@ -59,6 +66,7 @@ class InnerLoopOutput:
     ik_reason: str
     saturated: Tuple[bool, ...]
     fault: str
+    hold: str = ""  # why the joints are held ("" = tracking)
 
 
 class InnerLoop:
@@ -77,6 +85,8 @@ class InnerLoop:
     def step(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams,
              dt: float) -> Tuple[InnerLoopState, InnerLoopOutput]:
         q = [float(v) for v in inputs.q]
+        if len(q) != N_JOINTS or not math.isfinite(inputs.t):
+            return self.hold(state, inputs, params, dt, f"malformed input (t = {inputs.t!r}, {len(q)} joints)")
         p_ref, R, _v = reference_pose(inputs.t, params.reference)
         delta_x = inputs.delta_x if math.isfinite(inputs.delta_x) else 0.0
         p_cmd = p_ref.copy()
@@ -95,14 +105,41 @@ class InnerLoop:
         else:
             failures += 1
             q_des = state.q_des if state.q_des is not None else tuple(q)
-        if state.q_des is None or not math.isfinite(dt) or dt <= 0.0:
+        if state.q_des is None or state.q_hold is not None or not math.isfinite(dt) or dt <= 0.0:
             qd_des = (0.0,) * len(q_des)
         else:
             qd_des = tuple((a - b) / dt for a, b in zip(q_des, state.q_des))
-        tau_g = self.dynamics.gravity(np.asarray(q)) if all(math.isfinite(v) for v in q) else None
-        pid_state, out = pid.step(state.pid, pid.PIDInputs(q, inputs.qd, q_des, qd_des,
-                                                           tau_g if tau_g is not None else [math.nan] * 6),
-                                  params.pid, dt)
+        pid_state, tau, saturated, fault = self._pid(state.pid, q, inputs.qd, q_des, qd_des, params, dt)
         new = InnerLoopState(pid_state, q_des, failures, clamped)
-        return new, InnerLoopOutput(tuple(out.tau), p_ref, R, p_cmd, q_des, result.ok, reason,
-                                    tuple(out.saturated), out.fault)
+        return new, InnerLoopOutput(tau, p_ref, R, p_cmd, q_des, result.ok, reason, saturated, fault)
+
+    def hold(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams, dt: float,
+             why: str) -> Tuple[InnerLoopState, InnerLoopOutput]:
+        """Hold the joints with damping: PID to the held target (the last IK target, else q) with
+        qd_des = 0; inputs.delta_x is not used. `why` is reported in the output."""
+        q = [float(v) for v in inputs.q]
+        p_ref, R, _v = reference_pose(inputs.t, params.reference) if math.isfinite(inputs.t) else \
+            reference_pose(0.0, params.reference)
+        target = state.q_hold or state.q_des or (tuple(q) if len(q) == N_JOINTS else (0.0,) * N_JOINTS)
+        pid_state, tau, saturated, fault = self._pid(state.pid, q, inputs.qd, target, (0.0,) * len(target),
+                                                     params, dt)
+        new = InnerLoopState(pid_state, state.q_des, state.ik_failures, state.ik_clamped, tuple(target))
+        return new, InnerLoopOutput(tau, p_ref, R, p_ref.copy(), tuple(target), False, "", saturated, fault,
+                                    why or "holding")
+
+    def _pid(self, pid_state: pid.PIDState, q, qd, q_des, qd_des, params: InnerLoopParams, dt: float):
+        """Joint PID with gravity feed-forward; a non-finite (or, held from a corrupted state,
+        out-of-limit) torque restarts the PID at the clamped G(q)."""
+        tau_g = self.dynamics.gravity(np.asarray(q)) if len(q) == N_JOINTS and all(math.isfinite(v) for v in q) \
+            else None
+        new, out = pid.step(pid_state, pid.PIDInputs(q, qd, q_des, qd_des,
+                                                     tau_g if tau_g is not None else [math.nan] * 6),
+                            params.pid, dt)
+        tau = tuple(out.tau)
+        limits = params.pid.effort_limit
+        # The PID clamps what it computes; a torque it holds (out.fault) comes from the state.
+        if math.isfinite(sum(tau)) and (not out.fault or all(abs(v) <= lim for v, lim in zip(tau, limits))):
+            return new, tau, tuple(out.saturated), out.fault
+        g = tau_g.tolist() if tau_g is not None else [0.0] * len(limits)
+        tau = tuple(min(max(v, -lim), lim) if math.isfinite(v) else 0.0 for v, lim in zip(g, limits))
+        return pid.PIDState(tau=tau), tau, (False,) * N_JOINTS, "bad PID torque: PID restarted at G(q)"

@@ -1,0 +1,90 @@
+"""The real graph in lockstep (arm_sim, impedance_controller, ik_pid): a contact force above
+f_max latches a fault at that very sample, Δx retracts along −x at retract_speed (sim time)
+until the tool is off the surface, /diagnostics says FAULT; the fault stays latched with the
+force gone until ~/reset (std_srvs/Trigger) clears it, and the controller then presses again."""
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from vuf_msgs_py import messages, state_layout, topics
+from vuf_msgs_py.qos import qos_for
+
+F_MAX = 3.0  # N, below f_r = 5 N: the first approach trips it
+SPEED, DISTANCE = 0.05, 0.02  # retract_speed, retract_distance defaults
+CONTACT = 0.05  # N, controller contact_force default
+
+
+def _spin_until(executor, predicate, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        executor.spin_once(timeout_sec=0.02)
+
+
+def _call(executor, future, what):
+    _spin_until(executor, future.done, 20.0, what)
+    return future.result()
+
+
+def test_force_above_f_max_retracts_and_latches_until_reset(launch, ros_probe):
+    _context, node, executor = ros_probe
+    states, diags = [], []
+    node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE,
+                             lambda m: states.append(state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
+                             lambda m: diags.extend((messages.seconds(messages.stamp_ns(m.header.stamp)), s)
+                                                    for s in m.status if s.name == "impedance_controller"),
+                             qos_for(topics.DIAGNOSTICS))
+    launch.start("impedance_controller", "-p", "use_sim_time:=true", "-p", "strategy:=constant", "-p", "d:=40.0",
+                 "-p", f"f_max:={F_MAX}",
+                 "-p", "wait_for_matches:=['/impedance/offset=1', '/impedance/state=1', '/diagnostics=1']")
+    launch.start("ik_pid", "-p", "use_sim_time:=true")
+    launch.start("arm_sim", "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/ft_sensor/wrench=1']")
+    _spin_until(executor, lambda: any(s["fault"] for s in states), 30.0, "the fault")
+    first = next(i for i, s in enumerate(states) if s["fault"])
+    t0, x0 = states[first]["t"], states[first - 1]["delta_x"]
+    # latched at the first sample above f_max, and not before
+    assert states[first]["f"] > F_MAX and all(s["f"] <= F_MAX for s in states[:first])
+    _spin_until(executor, lambda: states[-1]["t"] > t0 + 1.0, 30.0, "1 s of sim time after the fault")
+    latched = states[first:]
+    assert all(s["fault"] == 1.0 for s in latched), "latched: no reset, no release"
+    # Δx: the retract ramp in sim time, on past retract_distance while the tool still presses
+    for prev, s in zip(latched, latched[1:]):
+        assert s["delta_x"] <= prev["delta_x"]
+        ramp = x0 - SPEED * (s["t"] - t0)
+        assert s["delta_x"] in (ramp, prev["delta_x"], x0 - DISTANCE), (s["t"], s["delta_x"], ramp)
+        if s["f"] > CONTACT:
+            assert s["delta_x"] == ramp, "retracting while pressing"
+    off = next(s for s in latched if s["f"] <= CONTACT)
+    assert off["t"] < t0 + 0.5, "the retract takes the tool off the surface"
+    assert latched[-1]["f"] <= CONTACT and latched[-1]["delta_x"] <= x0 - DISTANCE
+    errors = [(t, s) for t, s in diags if s.level == bytes([2])]
+    assert errors and abs(errors[0][0] - t0) < 1e-9, "FAULT reported at the sample that tripped it"
+    assert "FAULT latched" in errors[0][1].message and f"f_max {F_MAX:g} N" in errors[0][1].message
+    assert len(errors) >= 2, "repeated every 1 s of sim time while latched"
+
+    # Live: a bad f_max is refused naming it; a good one is taken. Then ~/reset clears the fault.
+    params = AsyncParameterClient(node, "impedance_controller")
+    _spin_until(executor, params.services_are_ready, 20.0, "parameter services")
+    refused = _call(executor, params.set_parameters([Parameter("f_max", value=-1.0)]), "set f_max")
+    assert not refused.results[0].successful and "f_max" in refused.results[0].reason
+    ok = _call(executor, params.set_parameters([Parameter("f_max", value=20.0)]), "set f_max")
+    assert ok.results[0].successful, ok.results[0].reason
+    client = node.create_client(Trigger, "/impedance_controller/reset")
+    _spin_until(executor, lambda: client.service_is_ready(), 20.0, "~/reset")
+    reply = _call(executor, client.call_async(Trigger.Request()), "~/reset")
+    assert reply.success and "fault cleared" in reply.message, reply.message
+    at_reply = states[-1]["t"]
+    _spin_until(executor, lambda: states[-1]["t"] > at_reply + 2.0, 30.0, "2 s of sim time after the reset")
+    after = [s for s in states if s["t"] > at_reply + 0.004]
+    assert all(s["fault"] == 0.0 for s in after)
+    assert max(s["f"] for s in after) > F_MAX, "pressing again (f_max is 20 N now)"
+    assert abs(after[-1]["f"] - 5.0) < 0.5, after[-1]["f"]
+    assert any(s.level == bytes([0]) and s.message.startswith("~/reset: fault cleared") for _t, s in diags)
+    for s in states:
+        assert all(math.isfinite(v) for v in s.values())
