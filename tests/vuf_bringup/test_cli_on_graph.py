@@ -19,8 +19,15 @@ VUF = str(Path(sys.executable).with_name("vuf"))
 STEP = 0.002
 
 
-def _vuf(*args, timeout=60):
-    return subprocess.run([VUF, *args], capture_output=True, text=True, timeout=timeout, env=dict(os.environ))
+def _vuf(*args, executor=None, timeout=60):
+    """Run a vuf verb; keep the probe's executor spinning meanwhile (the graph does not wait)."""
+    proc = subprocess.Popen([VUF, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+    deadline = time.monotonic() + timeout
+    while executor is not None and proc.poll() is None and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    out, err = proc.communicate(timeout=max(1.0, deadline - time.monotonic()))
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
 def _spin_until(executor, predicate, timeout, what):
@@ -46,19 +53,20 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
     _graph(launch)
     _spin_until(executor, lambda: len(states) > 20, 30.0, "controller states")
 
-    result = _vuf("param", "set", "/impedance_controller", "d", "60")
+    result = _vuf("param", "set", "/impedance_controller", "d", "60", executor=executor)
     assert result.returncode == 0 and "Set parameter successful" in result.stdout, result
     at_reply = states[-1]["t"]
     _spin_until(executor, lambda: states[-1]["t"] > at_reply + 20 * STEP, 30.0, "states after the change")
-    first_new = next(s["t"] for s in states if s["d"] == 60.0)
+    first_new = next((s["t"] for s in states if s["d"] == 60.0), None)
+    assert first_new is not None, sorted({(s["d"], s["strategy_id"]) for s in states})
     assert all(s["d"] == 40.0 for s in states if s["t"] < first_new)
     assert all(s["d"] == 60.0 for s in states if s["t"] >= first_new)
     assert first_new <= at_reply + 2 * STEP + 1e-12
 
-    got = _vuf("param", "get", "/impedance_controller", "d")
+    got = _vuf("param", "get", "/impedance_controller", "d", executor=executor)
     assert got.returncode == 0 and got.stdout.strip() == "Double value is: 60.0", got
 
-    refused = _vuf("param", "set", "/impedance_controller", "d", "-3.0")
+    refused = _vuf("param", "set", "/impedance_controller", "d", "-3.0", executor=executor)
     assert refused.returncode != 0
     assert "Setting parameter failed" in refused.stdout + refused.stderr
     assert re.search(r"d.*(range|-3)", refused.stdout + refused.stderr), refused

@@ -151,15 +151,20 @@ class ArmSimNode(Node):
             return
         if not self.started:
             self.started = True
+            self.wall_start = time.monotonic() - self.sim.k * self.sim.sim_params.dt
             self._publish_state()
             return
-        tau, in_time, hold = (None, False, True) if self.pending_tau is None else self.pending_tau
-        self.in_time += int(in_time)
-        self.pending_tau = None
-        self.sim.advance(tau, hold=hold)
-        if self.sim.finished:
-            self._finish()
-        else:
+        # Sim time follows the wall clock: a late tick is made up by stepping again (at most 5
+        # steps per tick), so the published rate stays 1/dt on average under timer jitter.
+        behind = int((time.monotonic() - self.wall_start) / self.sim.sim_params.dt) - self.sim.k
+        for _ in range(max(1, min(behind, 5))):
+            tau, in_time, hold = (None, False, True) if self.pending_tau is None else self.pending_tau
+            self.in_time += int(in_time)
+            self.pending_tau = None
+            self.sim.advance(tau, hold=hold)
+            if self.sim.finished:
+                self._finish()
+                return
             self._publish_state()
 
     def _publish_state(self) -> None:

@@ -22,7 +22,8 @@ class QoSSpec:
 
 
 RELIABLE = QoSSpec(depth=20000)  # a 40 s run at 500 Hz: a lagging recorder never loses a sample
-CLOCK = QoSSpec(depth=1, reliability="best_effort")
+# Reliable: the recorder must get every tick; best-effort readers (rclpy's TimeSource) still match.
+CLOCK = QoSSpec(depth=20000)
 LATCHED = QoSSpec(depth=1, durability="transient_local")
 
 
