@@ -37,6 +37,7 @@ def _expected_counts(steps: int, dt: float) -> dict:
 def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
     sc = scenarios.load(name, strategy=strategy, duration=SHORT)
     ros = GraphRun(sc, tmp_path / "ros", domain_id=ros_domain).run()
+    assert ros.lost == {}, f"the orchestrator reports recorder losses {ros.lost}"
     core = run_core(sc, tmp_path / "core")
     a, b = load_series(ros.bag_dir), load_series(core.bag_dir)
     assert len(a["force"]) == len(b["force"]) == sc.steps

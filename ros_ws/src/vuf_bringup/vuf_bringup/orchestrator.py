@@ -54,6 +54,7 @@ class GraphRunResult:
     wall_time_s: float
     steps: int
     counts: Dict[str, int] = field(default_factory=dict)
+    lost: Dict[str, int] = field(default_factory=dict)  # per topic: published but not recorded
 
 
 def initial_positions(scenario: Scenario) -> List[float]:
@@ -122,6 +123,7 @@ class GraphRun:
         self.progress = progress
         self.domain_id = domain_id
         self.processes: Dict[str, NodeProcess] = {}
+        self.lost: Dict[str, int] = {}
 
     def run(self) -> GraphRunResult:
         import rclpy
@@ -146,7 +148,7 @@ class GraphRun:
                 counts = self._drain_recorder(probe, executor)
             self._stop_all()
             wall = time.monotonic() - start
-            return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts)
+            return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts, dict(self.lost))
         except KeyboardInterrupt:
             with _ignoring_stop_signals():
                 stopped = self._stop_all()
@@ -205,8 +207,12 @@ class GraphRun:
 
         client = probe.create_client(Trigger, "/mcap_recorder/stats")
         expected = self.scenario.steps
+        # In real-time mode only arm_sim publishes exactly once per step; the others answer
+        # what reaches them in time.
+        stepped = STEPPED_TOPICS if self.scenario.run.mode == "lockstep" else STEPPED_TOPICS[:5]
         deadline = time.monotonic() + timeout
         counts: Dict[str, int] = {}
+        last_total = -1
         while time.monotonic() < deadline:
             self._check_alive(allow_finished="arm_sim")
             if not client.wait_for_service(timeout_sec=1.0):
@@ -216,10 +222,17 @@ class GraphRun:
                 executor.spin_once(timeout_sec=0.05)
             if future.done() and future.result() is not None:
                 counts = json.loads(future.result().message)["counts"]
-                if all(counts.get(t, 0) >= expected for t in STEPPED_TOPICS):
+                if all(counts.get(t, 0) >= expected for t in stepped):
                     break
+                total = sum(counts.values())
+                if total > last_total:  # still catching up: a lagging recorder gets more time
+                    deadline = max(deadline, time.monotonic() + timeout)
+                    last_total = total
             time.sleep(0.05)  # poll interval of a status query, not a synchronisation
         probe.destroy_client(client)
+        self.lost = {t: expected - counts.get(t, 0) for t in stepped if counts.get(t, 0) < expected}
+        if self.lost:  # nothing lost silently: the run reports it (metrics.json, summary)
+            print(f"warning: the recorder holds fewer messages than were published: {self.lost}", file=sys.stderr)
         result = self.processes["mcap_recorder"].stop()
         if result.returncode != 0:
             raise NodeDied("mcap_recorder", result.returncode, self.processes["mcap_recorder"].stderr_tail())

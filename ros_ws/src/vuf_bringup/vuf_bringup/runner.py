@@ -84,6 +84,7 @@ def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: boo
         result = GraphRun(scenario, out_dir, progress).run()
     series = load_series(result.bag_dir)
     metrics = run_metrics(scenario, backend, series, result.wall_time_s)
+    metrics["recorder_lost"] = dict(getattr(result, "lost", {}) or {})
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if figures:
         run_figures(series, scenario.task.f_r, scenario.name, scenario.controller.strategy, out_dir)
@@ -112,6 +113,7 @@ def summary(outcome: RunOutcome) -> str:
              f"  max |error| (t>c+2s)  {num(f['max_abs_error_N'], ' N')}",
              f"  overshoot             {num(f['overshoot_N'], ' N')}",
              f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}', 'never')}",
+             f"  recorder {'lost ' + str(m['recorder_lost']) if m.get('recorder_lost') else 'lost nothing'}",
              f"  bag      {outcome.bag_dir}",
              f"  metrics  {outcome.out_dir / 'metrics.json'}",
              f"  figures  {', '.join(sorted(p.name for p in outcome.out_dir.glob('*.png')))}"]
