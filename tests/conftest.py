@@ -88,3 +88,34 @@ def pytest_sessionfinish(session, exitstatus):
         proc.stop()
     if alive:
         raise RuntimeError(f"processes outlived their tests and were killed: {alive}")
+
+
+NODE_EXECUTABLES = ("arm_sim", "impedance_controller", "ik_pid", "mcap_recorder")
+
+
+def _node_children(pid: int) -> dict:
+    """{executable: pid} of the graph nodes that are direct children of `pid`, from /proc (the
+    full command line: `ps` cuts its args column to $COLUMNS, which CI may set to 80)."""
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:  # the process ended while we looked
+            continue
+        ppid = int(stat.rpartition(")")[2].split()[1])
+        if ppid != pid:
+            continue
+        names = {Path(a.decode(errors="replace")).name for a in argv[:2]}
+        for node in NODE_EXECUTABLES:
+            if node in names:
+                found[node] = int(entry.name)
+    return found
+
+
+@pytest.fixture
+def node_children():
+    """The function {executable: pid} of a process's node children (see _node_children)."""
+    return _node_children

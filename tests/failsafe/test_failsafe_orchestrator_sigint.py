@@ -20,17 +20,6 @@ VUF = str(Path(sys.executable).with_name("vuf"))
 NODES = ("arm_sim", "impedance_controller", "ik_pid", "mcap_recorder")
 
 
-def _children(pid: int) -> dict:
-    out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True).stdout
-    found = {}
-    for line in out.splitlines():
-        child, _, args = line.strip().partition(" ")
-        for name in NODES:
-            if f"bin/{name} " in args:
-                found[name] = int(child)
-    return found
-
-
 def _metadata(bag: Path) -> dict:
     info = yaml.safe_load((bag / "metadata.yaml").read_text()) or {}
     return info.get("rosbag2_bagfile_information", {})
@@ -53,7 +42,7 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path):
+def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path, node_children):
     out = tmp_path / "run"
     bag = out / "bag"
     proc = subprocess.Popen([VUF, "run", "plane", "--duration", "120", "--out", str(out)],
@@ -65,7 +54,7 @@ def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path):
         while not (len(pids) == 4 and _recorded(bag, topics.WRENCH) > 0):
             assert time.monotonic() < deadline, f"the run did not get going: {pids}"
             assert proc.poll() is None, proc.communicate()
-            pids = _children(proc.pid)
+            pids = node_children(proc.pid)
             time.sleep(0.1)  # polling the process table and a file, not synchronising messages
         proc.send_signal(signal.SIGINT)
         sent = time.monotonic()

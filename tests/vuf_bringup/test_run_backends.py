@@ -79,19 +79,8 @@ def _recorded(metadata: Path, topic: str) -> int:
     return 0
 
 
-def _children(pid: int) -> dict:
-    out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(pid)], capture_output=True, text=True).stdout
-    found = {}
-    for line in out.splitlines():
-        child, _, args = line.strip().partition(" ")
-        for node in ("arm_sim", "impedance_controller", "ik_pid", "mcap_recorder"):
-            if f"/{node} " in args or args.endswith(f"/{node}") or f"bin/{node}" in args:
-                found[node] = int(child)
-    return found
-
-
 @pytest.mark.parametrize("victim", ["arm_sim", "impedance_controller", "ik_pid", "mcap_recorder"])
-def test_killed_node_fails_the_run(victim, tmp_path, ros_domain):
+def test_killed_node_fails_the_run(victim, tmp_path, ros_domain, node_children):
     out = tmp_path / "run"
     proc = subprocess.Popen([VUF, "run", "plane", "--duration", "120", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
@@ -102,7 +91,7 @@ def test_killed_node_fails_the_run(victim, tmp_path, ros_domain):
         # running = all four nodes up and the recorder has flushed a chunk of stepped messages
         while time.monotonic() < deadline and not (len(pids) == 4 and _recorded(meta, topics.WRENCH) > 0):
             assert proc.poll() is None, proc.communicate()
-            pids = _children(proc.pid)
+            pids = node_children(proc.pid)
             time.sleep(0.1)  # polling the process table and a file, not synchronising messages
         assert len(pids) == 4, pids
         os.kill(pids[victim], signal.SIGKILL)
