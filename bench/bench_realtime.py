@@ -1,65 +1,63 @@
 """Real-time mode: arm_sim steps on a wall timer at 1/dt (500 Hz and 1 kHz). Measures the share
-of steps whose torque arrived before the next tick (arm_sim's own count, from its final
-diagnostics in the bag), the wrench → torque latency seen by an observer node (time between
-the arrival of the wrench stamped t_k and of the torque stamped t_k, p50/p99), and the
-recorder's losses on the topics arm_sim publishes once per step. One JSON line per rate.
+of steps whose torque arrived before the next tick and the wrench → torque latency (from the
+publish of the wrench stamped t_k to the arrival of the torque stamped t_k, p50/p99), both
+arm_sim's own measurements from its final diagnostics in the bag; the recorder's losses on the
+topics arm_sim publishes once per step; and each node's CPU per step (from /proc, second half
+of the run). One JSON line per rate.
 
     python bench/bench_realtime.py [--duration 10] [--rates 500,1000]
 """
 import argparse
 import json
+import os
 import tempfile
 import threading
 import time
 from pathlib import Path
 
-import numpy as np
 
 from vuf_bringup import scenario as scenarios
 from vuf_bringup.bag.reader import BagReader
 from vuf_bringup.orchestrator import GraphRun, lock_domain
-from vuf_msgs_py import messages, topics
-from vuf_msgs_py.qos import qos_for
+from vuf_msgs_py import topics
 
 ARM_SIM_TOPICS = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE)
 
 
-def observe(domain_id: int, stop: threading.Event, arrivals: dict) -> None:
-    import rclpy
-    from geometry_msgs.msg import WrenchStamped
-    from rclpy.experimental import EventsExecutor
-    from sensor_msgs.msg import JointState
-
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    node = rclpy.create_node("bench_observer", context=context)
-    wrench, torque = arrivals["wrench"], arrivals["torque"]
-    node.create_subscription(WrenchStamped, topics.WRENCH,
-                             lambda m: wrench.setdefault(messages.stamp_ns(m.header.stamp), time.monotonic_ns()),
-                             qos_for(topics.WRENCH))
-    node.create_subscription(JointState, topics.TORQUE_CMD,
-                             lambda m: torque.setdefault(messages.stamp_ns(m.header.stamp), time.monotonic_ns()),
-                             qos_for(topics.TORQUE_CMD))
-    executor = EventsExecutor(context=context)
-    executor.add_node(node)
+def sample_cpu(graph: GraphRun, stop: threading.Event, cpu: dict) -> None:
+    """(wall time, CPU seconds user + system) of each node process every 0.2 s while it lives."""
+    tick = os.sysconf("SC_CLK_TCK")
     while not stop.is_set():
-        executor.spin_once(timeout_sec=0.05)
-    executor.shutdown()
-    node.destroy_node()
-    context.try_shutdown()
+        for name, proc in list(graph.processes.items()):
+            try:
+                fields = Path(f"/proc/{proc.pid}/stat").read_text().rpartition(")")[2].split()
+            except OSError:
+                continue  # already gone
+            cpu.setdefault(name, []).append((time.monotonic(), (int(fields[11]) + int(fields[12])) / tick))
+        time.sleep(0.2)  # sampling period of the CPU counters, not a synchronisation
+
+
+def cpu_ms_per_step(series: list, dt: float) -> float:
+    """CPU per step in the second half of the process's life (start-up imports excluded)."""
+    t_end = series[-1][0]
+    half = [(t, c) for t, c in series if t >= t_end - (t_end - series[0][0]) / 2]
+    if len(half) < 2 or half[-1][0] <= half[0][0]:
+        return float("nan")
+    return round((half[-1][1] - half[0][1]) / (half[-1][0] - half[0][0]) * dt * 1e3, 3)
 
 
 def bench(rate: int, duration: float) -> dict:
     dt = 1.0 / rate
     sc = scenarios.load("incline", [f"dt={dt}", "mode=realtime"], duration=duration)
     domain_id, lock = lock_domain()
-    arrivals = {"wrench": {}, "torque": {}}
     stop = threading.Event()
-    thread = threading.Thread(target=observe, args=(domain_id, stop, arrivals), daemon=True)
-    thread.start()
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            result = GraphRun(sc, Path(tmp), domain_id=domain_id).run()
+            graph = GraphRun(sc, Path(tmp), domain_id=domain_id)
+            cpu: dict = {}
+            sampler = threading.Thread(target=sample_cpu, args=(graph, stop, cpu), daemon=True)
+            sampler.start()
+            result = graph.run()
             counts, last_diag = {}, None
             for msg in BagReader(result.bag_dir).messages(decode=True):
                 counts[msg.topic] = counts.get(msg.topic, 0) + 1
@@ -67,20 +65,24 @@ def bench(rate: int, duration: float) -> dict:
                     last_diag = msg.decoded
     finally:
         stop.set()
-        thread.join(timeout=5)
         lock.close()
+    sampler.join(timeout=5)
     values = {kv.key: kv.value for kv in last_diag.status[0].values}
     steps = int(values["step"])
     in_time = int(values["in_time"])
-    lat = np.array([arrivals["torque"][s] - w for s, w in arrivals["wrench"].items() if s in arrivals["torque"]]) / 1e6
     return {"bench": "realtime", "rate_hz": rate, "sim_s": duration, "steps": steps,
             "in_time_share": round(in_time / max(steps - 1, 1), 5), "missed_commands": int(values["missed_commands"]),
-            "latency_ms_p50": round(float(np.percentile(lat, 50)), 3) if lat.size else None,
-            "latency_ms_p99": round(float(np.percentile(lat, 99)), 3) if lat.size else None,
-            "latency_samples": int(lat.size),
+            "overrun_steps": int(values["overrun_steps"]),
+            "latency_ms_p50": _number(values["latency_p50_ms"]), "latency_ms_p99": _number(values["latency_p99_ms"]),
+            "latency_samples": int(values["latency_samples"]),
+            "cpu_ms_per_step": {name: cpu_ms_per_step(series, dt) for name, series in sorted(cpu.items())},
             "recorded": {t: counts.get(t, 0) for t in ARM_SIM_TOPICS},
             "recorder_lost": {t: steps - counts.get(t, 0) for t in ARM_SIM_TOPICS},
             "targets": {"in_time_share": 0.999, "latency_ms_p99": 1.0, "recorder_lost": 0}}
+
+
+def _number(text: str):
+    return None if text == "none" else float(text)
 
 
 def main() -> None:

@@ -12,6 +12,17 @@ from vuf_bringup.orchestrator import lock_domain
 from vuf_bringup.process import NodeProcess, executable_command, isolated_env, wait_for_nodes
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def pytest_configure(config):
+    """Tests stop the processes they start with SIGINT. A run started as a background job of
+    a non-interactive shell (`make test &`) inherits SIGINT and SIGQUIT ignored, and every
+    child would inherit that too; a handled signal is reset to the default at exec instead."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGQUIT):
+        if signal.getsignal(sig) == signal.SIG_IGN:
+            signal.signal(sig, signal.default_int_handler if sig == signal.SIGINT else signal.SIG_DFL)
 _started: List[NodeProcess] = []
 
 
@@ -119,3 +130,31 @@ def _node_children(pid: int) -> dict:
 def node_children():
     """The function {executable: pid} of a process's node children (see _node_children)."""
     return _node_children
+
+
+def _stop_vuf_run(proc) -> None:
+    """Stop a `vuf run` subprocess a test started, and its node processes even if it cannot
+    (SIGKILL of `vuf run` alone would leave its nodes running: each has its own session)."""
+    import signal
+    import subprocess
+
+    if proc.poll() is not None:
+        return
+    nodes = _node_children(proc.pid)
+    proc.send_signal(signal.SIGINT)  # the orchestrator stops its nodes
+    try:
+        proc.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+    for pid in nodes.values():
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+@pytest.fixture
+def stop_vuf_run():
+    """The function that stops a `vuf run` subprocess and every node it started (see _stop_vuf_run)."""
+    return _stop_vuf_run

@@ -42,7 +42,7 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path, node_children):
+def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path, node_children, stop_vuf_run):
     out = tmp_path / "run"
     bag = out / "bag"
     proc = subprocess.Popen([VUF, "run", "plane", "--duration", "120", "--out", str(out)],
@@ -65,9 +65,7 @@ def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path, node_childr
             time.sleep(0.02)
         _stdout, stderr = proc.communicate(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        stop_vuf_run(proc)
     assert gone is not None and gone <= 3.0, f"nodes still running {gone} s after SIGINT"
     assert proc.returncode == 130, (proc.returncode, stderr[-2000:])
     assert "interrupted: stopped" in stderr and all(name in stderr for name in NODES), stderr[-2000:]

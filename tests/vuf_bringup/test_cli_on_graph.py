@@ -88,20 +88,28 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
 
 
 def test_hz_of_joint_states_in_realtime_mode(launch):
+    """The published rate is 1/dt: real-time mode makes up late ticks, so a scheduler stall of
+    the loaded machine delays steps but loses none. A 2500-message (5 s) window averages over
+    such stalls the way a user reads hz; a 1 s window read 443 then 517 Hz around one."""
     _graph(launch, "-p", "mode:=realtime", "-p", "dt:=0.002")
-    hz = subprocess.Popen([VUF, "topic", "hz", topics.JOINT_STATES, "--window", "500"], stdout=subprocess.PIPE,
+    hz = subprocess.Popen([VUF, "topic", "hz", topics.JOINT_STATES, "--window", "2500"], stdout=subprocess.PIPE,
                           stderr=subprocess.PIPE, text=True, env=dict(os.environ))
     try:
         rates, deadline = [], time.monotonic() + 60.0
-        while len(rates) < 4 and time.monotonic() < deadline:
+        while len(rates) < 6 and time.monotonic() < deadline:
             line = hz.stdout.readline()
             match = re.match(r"average rate: ([0-9.]+)", line.strip())
             if match:
                 rates.append(float(match.group(1)))
     finally:
         hz.send_signal(2)
-        hz.communicate(timeout=10)
-    assert len(rates) >= 4, rates
-    # the first report may include discovery; the later ones are the steady rate
-    for rate in rates[1:]:
+        try:
+            hz.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            hz.kill()
+            hz.communicate()
+            raise AssertionError("vuf topic hz did not stop within 10 s of SIGINT")
+    assert len(rates) >= 6, rates
+    # the first reports may include discovery and cover few messages; the later ones >= 1500
+    for rate in rates[3:]:
         assert abs(rate - 500.0) <= 25.0, rates

@@ -80,7 +80,7 @@ def _recorded(metadata: Path, topic: str) -> int:
 
 
 @pytest.mark.parametrize("victim", ["arm_sim", "impedance_controller", "ik_pid", "mcap_recorder"])
-def test_killed_node_fails_the_run(victim, tmp_path, ros_domain, node_children):
+def test_killed_node_fails_the_run(victim, tmp_path, ros_domain, node_children, stop_vuf_run):
     out = tmp_path / "run"
     proc = subprocess.Popen([VUF, "run", "plane", "--duration", "120", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
@@ -99,9 +99,7 @@ def test_killed_node_fails_the_run(victim, tmp_path, ros_domain, node_children):
         _stdout, stderr = proc.communicate(timeout=30)
         elapsed = time.monotonic() - killed_at
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        stop_vuf_run(proc)
     assert proc.returncode != 0
     assert elapsed <= 3.0, f"vuf run took {elapsed:.2f} s to stop after {victim} died"
     assert f"node '{victim}' died" in stderr, stderr[-2000:]

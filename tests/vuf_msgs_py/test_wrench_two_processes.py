@@ -31,4 +31,4 @@ def test_wrench_between_processes(launch, ros_probe):
     stamps = [m.header.stamp.sec for m in received]
     assert stamps == sorted(stamps)
     result = proc.stop()
-    assert result.signal_used == "SIGINT" and result.returncode == 0, result
+    assert result.signal_used == "SIGINT" and result.returncode == 0, (result, proc.stderr_tail())

@@ -24,12 +24,13 @@ from std_msgs.msg import String
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 
-from vuf_msgs_py import messages, topics
+from vuf_msgs_py import cdr, messages, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
 from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
 
 from .environment import EnvironmentParams
+from .latency import LatencyHistogram
 from .model import JOINT_NAMES
 from .plant import PlantParams
 from .sensor import SensorParams
@@ -39,6 +40,7 @@ from .urdf import load_urdf_text
 PARAMETER_GROUPS = (("", SimParams()), ("plant", PlantParams()),
                     ("environment", EnvironmentParams()), ("sensor", SensorParams()))
 DIAGNOSTICS_EVERY_S = 1.0
+MAX_CATCH_UP_STEPS = 50  # real-time mode makes up at most this many late steps (100 ms at 2 ms)
 
 
 class ArmSimNode(Node):
@@ -59,7 +61,7 @@ class ArmSimNode(Node):
         self._publisher(String, topics.ROBOT_DESCRIPTION).publish(String(data=load_urdf_text()))
         # Subscriptions
         self.sub_torque = self.create_subscription(JointState, topics.TORQUE_CMD, self._on_torque,
-                                                   qos_for(topics.TORQUE_CMD))
+                                                   qos_for(topics.TORQUE_CMD), raw=True)
         self.gate = MatchGate(
             {topics.WRENCH: self.pub_wrench, topics.JOINT_STATES: self.pub_joints, topics.CLOCK_TOPIC: self.pub_clock,
              topics.EE_POSE: self.pub_pose, topics.SURFACE: self.pub_surface, topics.DIAGNOSTICS: self.pub_diag,
@@ -70,6 +72,9 @@ class ArmSimNode(Node):
         self.sent_at = 0.0
         self.pending_tau = None  # realtime: last accepted torque and whether it answered the last state
         self.in_time = 0
+        self.overrun_steps = 0  # real-time steps given up after a stall (sim time fell behind)
+        self.latency = LatencyHistogram()  # wrench published → torque of that stamp received
+        self.published_at = {}  # stamp -> time.monotonic() of the wrench publish (the last 16 states)
         self.reported_refusal = ""  # reason of the last refusal reported at once
         self.reported_at = None  # step of that report
         self.diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / self.sim.sim_params.dt)))
@@ -110,8 +115,16 @@ class ArmSimNode(Node):
         elif time.monotonic() - self.sent_at > self.sim.sim_params.command_timeout:
             self._step(None)
 
-    def _on_torque(self, msg: JointState) -> None:
-        stamp = messages.stamp_ns(msg.header.stamp)
+    def _on_torque(self, data: bytes) -> None:
+        try:
+            msg = cdr.read_joint_state(data)
+        except ValueError as err:
+            self._refuse_unreadable(f"unreadable command: {err}")
+            return
+        stamp = msg.t_ns
+        sent = self.published_at.pop(stamp, None)
+        if sent is not None:  # the first answer to a state we published
+            self.latency.add(time.monotonic() - sent)
         check = check_torque(msg.name, msg.effort)
         if self.sim.sim_params.mode == "realtime":
             if check.ok:
@@ -128,6 +141,14 @@ class ArmSimNode(Node):
             zero = self.sim.refuse(check.reason)
             self._report_refusal(check.reason)
             self._step(zero, hold=False)
+
+    def _refuse_unreadable(self, reason: str) -> None:
+        """Counted and reported like a malformed command. Its stamp is unknown, so in lockstep
+        it answers no state: the step waits on for a good command or `command_timeout`."""
+        zero = self.sim.refuse(reason)
+        if self.sim.sim_params.mode == "realtime":
+            self.pending_tau = (zero, False, False)
+        self._report_refusal(reason)
 
     def _report_refusal(self, reason: str) -> None:
         """Report at once (after counting) when refusals start (none reported at once for the
@@ -155,9 +176,18 @@ class ArmSimNode(Node):
             self._publish_state()
             return
         # Sim time follows the wall clock: a late tick is made up by stepping again (at most 5
-        # steps per tick), so the published rate stays 1/dt on average under timer jitter.
-        behind = int((time.monotonic() - self.wall_start) / self.sim.sim_params.dt) - self.sim.k
-        for _ in range(max(1, min(behind, 5))):
+        # steps per tick), and a tick that comes when no step is due steps not at all (stepping
+        # once per tick regardless ran the sim ~6 % faster than the wall clock), so the published
+        # rate is 1/dt on average. Rounding to the nearest step keeps a tick a fraction of a
+        # period early from being skipped. A stall of more than MAX_CATCH_UP_STEPS is counted
+        # and given up: bursting through it would run the rate high for seconds.
+        dt = self.sim.sim_params.dt
+        due = int((time.monotonic() - self.wall_start) / dt + 0.5) - self.sim.k
+        if due > MAX_CATCH_UP_STEPS:  # a stall longer than catch-up can absorb: not made up
+            self.wall_start += (due - 1) * dt
+            self.overrun_steps += due - 1
+            due = 1
+        for _ in range(min(due, 5)):
             tau, in_time, hold = (None, False, True) if self.pending_tau is None else self.pending_tau
             self.in_time += int(in_time)
             self.pending_tau = None
@@ -170,16 +200,21 @@ class ArmSimNode(Node):
     def _publish_state(self) -> None:
         sim, out, t_ns = self.sim, self.sim.output, self.sim.t_ns
         self.awaiting, self.sent_at = t_ns, time.monotonic()
-        self.pub_wrench.publish(messages.wrench(t_ns, out.wrench[:3], out.wrench[3:]))
-        self.pub_joints.publish(messages.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau))
-        self.pub_clock.publish(messages.clock(t_ns))
-        self.pub_pose.publish(messages.pose(t_ns, out.tool_position, out.tool_rotation))
-        p = out.tool_position
-        self.pub_surface.publish(messages.point(t_ns, (out.x_e, p[1], p[2])))
+        # CDR bytes straight from the numbers (vuf_msgs_py.cdr): ~5× cheaper than message objects
+        w = out.wrench.tolist()
+        self.published_at[t_ns] = time.monotonic()
+        if len(self.published_at) > 16:
+            del self.published_at[next(iter(self.published_at))]
+        self.pub_wrench.publish(cdr.wrench_stamped(t_ns, w[:3], w[3:]))
+        self.pub_joints.publish(cdr.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau))
+        self.pub_clock.publish(cdr.clock(t_ns))
+        p = out.tool_position.tolist()
+        self.pub_pose.publish(cdr.pose_stamped(t_ns, p, messages.quaternion_from_matrix(out.tool_rotation)))
+        self.pub_surface.publish(cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])))
         if sim.k % self.diag_every == 0:
             self._publish_diagnostics()
 
-    def _publish_diagnostics(self) -> None:
+    def _publish_diagnostics(self, final: bool = False) -> None:
         sim = self.sim
         refused = sim.refused
         level = 0 if sim.misses == 0 and refused == 0 else 1
@@ -187,11 +222,13 @@ class ArmSimNode(Node):
             f" (zero torque for each); last refused: {sim.last_refusal}" if sim.last_refusal else "")
         values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
                   "refused_commands": refused, "in_contact": bool(sim.output.in_contact),
-                  "mode": sim.sim_params.mode, "in_time": self.in_time}
+                  "mode": sim.sim_params.mode, "in_time": self.in_time, "overrun_steps": self.overrun_steps}
+        if final:  # percentiles walk the histogram: once, not in the periodic reports
+            values.update(self.latency.summary_ms())
         self.pub_diag.publish(messages.diagnostic_array(sim.t_ns, [("arm_sim", level, text, values)]))
 
     def _finish(self) -> None:
-        self._publish_diagnostics()
+        self._publish_diagnostics(final=True)
         for pub in (self.pub_wrench, self.pub_joints, self.pub_clock, self.pub_pose, self.pub_surface, self.pub_diag):
             pub.wait_for_all_acked(Duration(seconds=2.0))  # nothing published is lost at exit
         self.get_logger().info(f"run complete: {self.sim.k} steps, {self.sim.misses} missed commands, "

@@ -1,9 +1,10 @@
 """The core backend: the graph's three stages stepped in one process, no ROS graph.
 
 The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop`), fed with
-the same numbers the nodes read from their messages, and every message built by the same
-`vuf_msgs_py.messages` functions and written to the same kind of bag: the analysis tools
-cannot tell the backends apart, and the force traces are equal sample for sample.
+the same numbers the nodes read from their messages (decoded from the same CDR bytes), and
+every message encoded by the same `vuf_msgs_py.cdr` functions the nodes publish with and
+written to the same kind of bag: the analysis tools cannot tell the backends apart, and the
+force traces are equal sample for sample.
 """
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from vuf_arm_sim.simulation import ArmSimulation, SimParams
 from vuf_arm_sim.urdf import load_urdf_text
 from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import ImpedanceStage
-from vuf_msgs_py import messages, state_layout, topics
+from vuf_msgs_py import cdr, messages, state_layout, topics
+from vuf_msgs_py.messages import quaternion_from_matrix
 
 from .bag.writer import BagWriter
 from .orchestrator import initial_positions
@@ -57,30 +59,33 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
     try:
         while not sim.finished:
             t_ns, out = sim.t_ns, sim.output
-            # arm_sim: the state of step k (same order as the node publishes it)
-            wrench = messages.wrench(t_ns, out.wrench[:3], out.wrench[3:])
-            write(topics.WRENCH, wrench, t_ns)
-            joints = messages.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau)
-            write(topics.JOINT_STATES, joints, t_ns)
-            write(topics.CLOCK_TOPIC, messages.clock(t_ns), t_ns)
-            write(topics.EE_POSE, messages.pose(t_ns, out.tool_position, out.tool_rotation), t_ns)
-            p = out.tool_position
-            write(topics.SURFACE, messages.point(t_ns, (out.x_e, p[1], p[2])), t_ns)
+            # arm_sim: the state of step k (same order and bytes as the node publishes it)
+            w = out.wrench.tolist()
+            wrench = cdr.wrench_stamped(t_ns, w[:3], w[3:])
+            writer.write(topics.WRENCH, wrench, t_ns)
+            joints = cdr.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau)
+            writer.write(topics.JOINT_STATES, joints, t_ns)
+            writer.write(topics.CLOCK_TOPIC, cdr.clock(t_ns), t_ns)
+            p = out.tool_position.tolist()
+            writer.write(topics.EE_POSE, cdr.pose_stamped(t_ns, p, quaternion_from_matrix(out.tool_rotation)), t_ns)
+            writer.write(topics.SURFACE, cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])), t_ns)
             if sim.k % diag_every == 0:
                 write(topics.DIAGNOSTICS, _diagnostics(sim), t_ns)
-            # impedance_controller: the wrench → offset and state
-            values = stage.step(messages.seconds(t_ns), wrench.wrench.force.x, run.dt)
-            write(topics.OFFSET, messages.vector3(t_ns, (values["delta_x"], 0.0, 0.0)), t_ns)
-            write(topics.IMPEDANCE_STATE, state_layout.to_message(values), t_ns)
+            # impedance_controller: the wrench as it reads it → offset and state
+            seen = cdr.read_wrench_stamped(wrench)
+            values = stage.step(messages.seconds(seen.t_ns), seen.values[0], run.dt, seen.values)
+            writer.write(topics.OFFSET, cdr.vector3_stamped(t_ns, (values["delta_x"], 0.0, 0.0)), t_ns)
+            writer.write(topics.IMPEDANCE_STATE, cdr.float64_multi_array(*state_layout.pack(values)), t_ns)
             # ik_pid: joint state + offset → torque
-            inputs = InnerLoopInputs(messages.seconds(t_ns), list(joints.position), list(joints.velocity),
-                                     values["delta_x"])
+            seen = cdr.read_joint_state(joints)
+            inputs = InnerLoopInputs(messages.seconds(t_ns), seen.position, seen.velocity, values["delta_x"])
             inner_state, io = inner.step(inner_state, inputs, inner_params, run.dt)
-            torque = messages.joint_state(t_ns, JOINT_NAMES, effort=io.tau)
-            write(topics.TORQUE_CMD, torque, t_ns)
-            write(topics.REFERENCE_POSE, messages.pose(t_ns, io.p_ref, io.R_ref), t_ns)
+            torque = cdr.joint_state(t_ns, JOINT_NAMES, effort=io.tau)
+            writer.write(topics.TORQUE_CMD, torque, t_ns)
+            writer.write(topics.REFERENCE_POSE,
+                         cdr.pose_stamped(t_ns, io.p_ref, quaternion_from_matrix(io.R_ref)), t_ns)
             # arm_sim: integrate with the command, as received
-            sim.advance(np.array(torque.effort, dtype=float))
+            sim.advance(np.array(cdr.read_joint_state(torque).effort))
             if progress and time.monotonic() - last_report > 0.2:
                 progress(messages.seconds(sim.t_ns))
                 last_report = time.monotonic()
@@ -100,5 +105,6 @@ def _writer(writer: BagWriter):
 
 def _diagnostics(sim: ArmSimulation):
     values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
-              "refused_commands": sim.refused, "in_contact": bool(sim.output.in_contact), "mode": "core", "in_time": 0}
+              "refused_commands": sim.refused, "in_contact": bool(sim.output.in_contact), "mode": "core", "in_time": 0,
+              "overrun_steps": 0}
     return messages.diagnostic_array(sim.t_ns, [("arm_sim", 0, "ok", values)])

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from . import scenario as scenarios
+from .analysis.ideal_contact import ideal_contact
 from .runner import run_scenario
 
 SERIES_KEYS = ("t", "force", "ee_t", "ee_x", "surface_t", "x_e", "state_t", "d", "k", "reference_t", "reference_x")
@@ -50,7 +51,9 @@ def _run_one(run: PaperRun, out_dir: str, backend: str, duration: Optional[float
     sc = scenarios.load(run.scenario, run.overrides, strategy=run.strategy, duration=duration)
     outcome = run_scenario(sc, backend, Path(out_dir) / run.key.replace("/", "-"), overwrite=True)
     series = {k: outcome.series[k] for k in SERIES_KEYS if k in outcome.series}
-    return {"key": run.key, "metrics": outcome.metrics, "series": series, "f_r": sc.task.f_r}
+    c, env = sc.controller, sc.environment
+    approach = dict(m=c.m, d=c.d, k=c.k, k_e=env.k_e, f_r=sc.task.f_r, gap=sc.task.gap)
+    return {"key": run.key, "metrics": outcome.metrics, "series": series, "f_r": sc.task.f_r, "approach": approach}
 
 
 def run_all(out_dir: Path, backend: str = "core", workers: int = 0, duration: Optional[float] = None,
@@ -84,36 +87,61 @@ class Claim:
 
 
 def check_claims(results: Dict[str, Dict[str, Any]]) -> List[Claim]:
-    """Section 5's claims at DESIGN §10's tolerances."""
+    """Section 5's claims at DESIGN §10's tolerances; a claim whose metrics a run did not
+    yield (a run shorter than contact + 2 s has no error metrics) fails and says so."""
     force = {key: r["metrics"]["force"] for key, r in results.items()}
+    missing = sorted(key for key, f in force.items() if any(f.get(name) is None for name in _CLAIM_METRICS))
+    if missing:
+        return [Claim(text, False, "not measured: no error metrics for " + ", ".join(missing) + " (they start "
+                      "2 s after contact: is the run too short?)") for text in CLAIMS]
+    return _check(force, results)
+
+
+CLAIMS = ("5.1 plane, constant d = 40: no overshoot (≤ 2 % of f_r) and |ss error| ≤ 0.05 N",
+          "5.2 incline, constant d = 350: settles at 6.8 ± 0.2 N (not at f_r)",
+          "5.2 incline, VUF-MRAIC: reaches f_r, |ss error| ≤ 0.05 N",
+          "5.2 incline, FTSMC (reconstruction): reaches f_r, |ss error| ≤ 0.1 N",
+          "5.3 sine, VUF-MRAIC: RMS error ≤ 1/3 of the best constant impedance (d ∈ {40, 100, 350})",
+          "5.3 sine, constant impedance: the error persists for every d (max |error| > 0.1 N)",
+          "5.3 sine, FTSMC (reconstruction): tracks better than the best constant impedance")
+_CLAIM_METRICS = ("overshoot_N", "steady_state_error_N", "rms_error_N", "max_abs_error_N")
+
+
+def _check(force: Dict[str, Dict[str, Any]], results: Dict[str, Dict[str, Any]]) -> List[Claim]:
     f_r = results["plane/constant"]["f_r"]
     claims = []
     p = force["plane/constant"]
     ok = p["overshoot_N"] <= 0.02 * f_r and abs(p["steady_state_error_N"]) <= 0.05
-    claims.append(Claim("5.1 plane, constant d = 40: no overshoot (≤ 2 % of f_r) and |ss error| ≤ 0.05 N", ok,
+    a = results["plane/constant"]["approach"]
+    ideal = ideal_contact(**a)
+    claims.append(Claim(CLAIMS[0], ok,
                         f"overshoot {p['overshoot_N']:.4f} N (limit {0.02 * f_r:.2f}), ss error "
-                        f"{p['steady_state_error_N']:+.4f} N"))
+                        f"{p['steady_state_error_N']:+.4f} N. The impedance law on a perfect arm (ideal "
+                        f"tracking, exact solution) from the same start {a['gap'] * 1e3:g} mm short of the plane "
+                        f"hits it at {ideal.entry_speed_m_s:.3f} m/s and overshoots by {ideal.overshoot_N:.4f} N "
+                        f"({ideal.overshoot_N / f_r:.1%} of f_r): the approach, not the arm, "
+                        f"{'already breaks' if ideal.overshoot_N > 0.02 * f_r else 'keeps within'} the limit"))
     c = force["incline/constant"]
     settled = f_r - c["steady_state_error_N"]
-    claims.append(Claim("5.2 incline, constant d = 350: settles at 6.8 ± 0.2 N (not at f_r)", abs(settled - 6.8) <= 0.2,
+    claims.append(Claim(CLAIMS[1], abs(settled - 6.8) <= 0.2,
                         f"final force {settled:.3f} N"))
     v = force["incline/vuf_mraic"]
-    claims.append(Claim("5.2 incline, VUF-MRAIC: reaches f_r, |ss error| ≤ 0.05 N",
+    claims.append(Claim(CLAIMS[2],
                         abs(v["steady_state_error_N"]) <= 0.05, f"ss error {v['steady_state_error_N']:+.4f} N"))
     fi = force["incline/ftsmc"]
-    claims.append(Claim("5.2 incline, FTSMC (reconstruction): reaches f_r, |ss error| ≤ 0.1 N",
+    claims.append(Claim(CLAIMS[3],
                         abs(fi["steady_state_error_N"]) <= 0.1, f"ss error {fi['steady_state_error_N']:+.4f} N"))
     best_key = min((k for k in force if k.startswith("sine/constant")), key=lambda k: force[k]["rms_error_N"])
     best = force[best_key]["rms_error_N"]
     vs = force["sine/vuf_mraic"]["rms_error_N"]
-    claims.append(Claim("5.3 sine, VUF-MRAIC: RMS error ≤ 1/3 of the best constant impedance (d ∈ {40, 100, 350})",
+    claims.append(Claim(CLAIMS[4],
                         vs <= best / 3.0, f"VUF-MRAIC rms {vs:.4f} N; best constant {best_key.split('_')[-1]} "
                         f"rms {best:.4f} N (ratio {vs / best:.3f})"))
     worst_const = min(force[k]["max_abs_error_N"] for k in force if k.startswith("sine/constant"))
-    claims.append(Claim("5.3 sine, constant impedance: the error persists for every d (max |error| > 0.1 N)",
+    claims.append(Claim(CLAIMS[5],
                         worst_const > 0.1, f"smallest max |error| over d ∈ {{40, 100, 350}}: {worst_const:.4f} N"))
     fs = force["sine/ftsmc"]["rms_error_N"]
-    claims.append(Claim("5.3 sine, FTSMC (reconstruction): tracks better than the best constant impedance",
+    claims.append(Claim(CLAIMS[6],
                         fs < best, f"FTSMC rms {fs:.4f} N vs best constant {best:.4f} N"))
     return claims
 

@@ -86,7 +86,9 @@ class NodeProcess:
         return self.popen.poll()
 
     def stderr_tail(self, lines: int = 20) -> str:
-        self._stderr.flush()
+        """The last lines the process wrote to stderr (also after `stop`)."""
+        if not self._stderr.closed:
+            self._stderr.flush()
         text = Path(self._stderr.name).read_text(errors="replace")
         return "\n".join(text.splitlines()[-lines:])
 

@@ -25,7 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from vuf_arm_sim.model import JOINT_NAMES
-from vuf_msgs_py import messages, topics
+from vuf_msgs_py import cdr, messages, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
 from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
@@ -86,8 +86,9 @@ class IkPidNode(Node):
                                topics.DIAGNOSTICS: self.pub_diag},
                               parse_match_requirements(self.params[""].wait_for_matches))
         # Subscriptions
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, qos_for(topics.JOINT_STATES))
-        self.create_subscription(Vector3Stamped, topics.OFFSET, self._on_offset, qos_for(topics.OFFSET))
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, qos_for(topics.JOINT_STATES),
+                                 raw=True)
+        self.create_subscription(Vector3Stamped, topics.OFFSET, self._on_offset, qos_for(topics.OFFSET), raw=True)
         # Timers (sim time with use_sim_time)
         self.create_timer(0.002, self._on_tick)
         safety.refuse_unknown_parameters(self)
@@ -96,9 +97,14 @@ class IkPidNode(Node):
         return InnerLoopParams(self.params["reference"], self.params["pid"], self.params["ik"])
 
     # Callbacks
-    def _on_joints(self, msg: JointState) -> None:
-        stamp = messages.stamp_ns(msg.header.stamp)
-        if list(msg.name) != list(JOINT_NAMES) or len(msg.position) != 6 or len(msg.velocity) != 6 \
+    def _on_joints(self, data: bytes) -> None:
+        try:
+            msg = cdr.read_joint_state(data)
+        except ValueError as err:
+            self._drop(self.last_out_ns, f"unreadable joint state: {err}")
+            return
+        stamp = msg.t_ns
+        if msg.name != JOINT_NAMES or len(msg.position) != 6 or len(msg.velocity) != 6 \
                 or not messages.all_finite(list(msg.position) + list(msg.velocity)):
             self._drop(stamp, f"joint state: names {list(msg.name)}, {len(msg.position)} positions, "
                               f"{len(msg.velocity)} velocities, finite: "
@@ -106,21 +112,26 @@ class IkPidNode(Node):
             return
         if self.first_joint_ns is None:
             self.first_joint_ns = stamp
-        self.joints[stamp] = (list(msg.position), list(msg.velocity))
+        self.joints[stamp] = (msg.position, msg.velocity)
         if self.last_joint is None or stamp > self.last_joint[0]:
             self.last_joint = (stamp, self.joints[stamp][0], self.joints[stamp][1])
         self._flush()
 
-    def _on_offset(self, msg: Vector3Stamped) -> None:
-        stamp = messages.stamp_ns(msg.header.stamp)
-        if not math.isfinite(msg.vector.x):
-            self._drop(stamp, f"non-finite offset {msg.vector.x!r}")
+    def _on_offset(self, data: bytes) -> None:
+        try:
+            msg = cdr.read_vector3_stamped(data)
+        except ValueError as err:
+            self._drop(self.last_out_ns, f"unreadable offset: {err}")
             return
-        self.latest_offset = msg.vector.x
+        stamp, x = msg.t_ns, msg.values[0]
+        if not math.isfinite(x):
+            self._drop(stamp, f"non-finite offset {x!r}")
+            return
+        self.latest_offset = x
         if self.latest_offset_ns is None or stamp > self.latest_offset_ns:
             self.latest_offset_ns = stamp
         if self.params[""].lockstep:  # realtime pairs nothing: keeping them all grew ~50 MB/h
-            self.offsets[stamp] = msg.vector.x
+            self.offsets[stamp] = x
         self._flush()
 
     def _drop(self, stamp: int, reason: str) -> None:
@@ -182,8 +193,8 @@ class IkPidNode(Node):
 
     def _publish(self, stamp: int, out) -> None:
         self.last_out_ns = max(self.last_out_ns, stamp)
-        self.pub_torque.publish(messages.joint_state(stamp, JOINT_NAMES, effort=out.tau))
-        self.pub_reference.publish(messages.pose(stamp, out.p_ref, out.R_ref))
+        self.pub_torque.publish(cdr.joint_state(stamp, JOINT_NAMES, effort=out.tau))
+        self.pub_reference.publish(cdr.pose_stamped(stamp, out.p_ref, messages.quaternion_from_matrix(out.R_ref)))
         if out.hold or out.ik_reason or out.fault or True in out.saturated or self.diag_gate.key is not None \
                 or messages.seconds(stamp) - self.t_dropped < safety.DIAGNOSTICS_EVERY_S:
             self._diagnose(stamp, out)

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from vuf_msgs_py import messages, state_layout, topics
+from vuf_msgs_py import cdr, messages, state_layout, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
 from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
@@ -66,7 +66,7 @@ class ImpedanceControllerNode(Node):
                                topics.DIAGNOSTICS: self.pub_diag},
                               parse_match_requirements(self.params["node"].wait_for_matches))
         # Subscriptions
-        self.create_subscription(WrenchStamped, topics.WRENCH, self._on_wrench, qos_for(topics.WRENCH))
+        self.create_subscription(WrenchStamped, topics.WRENCH, self._on_wrench, qos_for(topics.WRENCH), raw=True)
         # Services
         self.create_service(Trigger, "~/reset", self._on_reset)
         # Timers (sim time with use_sim_time)
@@ -80,10 +80,13 @@ class ImpedanceControllerNode(Node):
         if "safety" in updated:
             self.stage.safety_params = self.params["safety"]
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
-        w = msg.wrench
-        self.pending.append((messages.stamp_ns(msg.header.stamp),
-                             (w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z)))
+    def _on_wrench(self, data: bytes) -> None:
+        try:
+            msg = cdr.read_wrench_stamped(data)
+        except ValueError as err:
+            self.stage.drop(f"unreadable wrench: {err}")
+            return
+        self.pending.append((msg.t_ns, msg.values))
         self._drain()
 
     def _drain(self) -> None:
@@ -109,8 +112,8 @@ class ImpedanceControllerNode(Node):
 
     def _publish(self, stamp: int, values) -> None:
         self.last_out_ns = stamp
-        self.pub_offset.publish(messages.vector3(stamp, (values["delta_x"], 0.0, 0.0)))
-        self.pub_state.publish(state_layout.to_message(values))
+        self.pub_offset.publish(cdr.vector3_stamped(stamp, (values["delta_x"], 0.0, 0.0)))
+        self.pub_state.publish(cdr.float64_multi_array(*state_layout.pack(values)))
         self._diagnose(stamp)
 
     def _diagnose(self, stamp: int) -> None:

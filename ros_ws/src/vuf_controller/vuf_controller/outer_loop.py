@@ -79,6 +79,12 @@ class ImpedanceStage:
         self.values = values
         return values
 
+    def drop(self, reason: str) -> None:
+        """A sample that could not even be read (no stamp): counted and reported, never used."""
+        g = self.guard
+        t = g.t_seen if g.t_seen is not None else 0.0
+        self.guard = replace(g, dropped=g.dropped + 1, t_dropped=t, drop_reason=reason)
+
     def watchdog(self, t: float) -> Optional[Dict[str, float]]:
         """A clock tick at sim time t: the retract output when no sample came for input_timeout,
         else None."""

@@ -215,6 +215,9 @@ def _create_subscription(cli: CliNode, msg_class: type, topic: str, callback: An
         return cli.node.create_subscription(msg_class, topic, callback, qos, raw=raw)
 
 
+HZ_QUEUE_DEPTH = 1000
+
+
 class RateMeter:
     """ros2 topic hz's statistics: inter-arrival times (ns) over the last `window` messages,
     reported at most once per second of message time."""
@@ -276,9 +279,13 @@ def topic_hz(args: argparse.Namespace) -> int:
             stamp = 0 if args.use_wtime else int(_info_get(info, "received_timestamp"))
             meter.add(stamp or time.time_ns())
 
-        # raw: the rate needs no deserialisation, which keeps up at 1 kHz on a loaded machine
-        _create_subscription(cli, msg_class, topic, on_message, _subscribe_qos(cli, topic, args),
-                             report_lost=False, raw=True)
+        # raw: the rate needs no deserialisation, which keeps up at 1 kHz on a loaded machine;
+        # and a deep queue (unless --qos-depth says otherwise): with sensor_data's 5, a burst
+        # while this process waits for a core overwrites samples and the rate reads ~6 % low
+        qos = _subscribe_qos(cli, topic, args)
+        if args.qos_depth is None:
+            qos.depth = max(qos.depth, HZ_QUEUE_DEPTH)
+        _create_subscription(cli, msg_class, topic, on_message, qos, report_lost=False, raw=True)
         while cli.ok():
             cli.spin_once(0.1)
             report = meter.report()

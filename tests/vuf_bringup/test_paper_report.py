@@ -1,0 +1,47 @@
+"""`vuf paper` end to end on short runs: every Section 5 run, the six figures, report.md with one
+PASS/FAIL line per claim and the metrics table, metrics.json; the plane claim carries the
+perfect-arm bound that explains it (tests/vuf_bringup/test_ideal_contact.py checks that bound)."""
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from vuf_bringup.analysis.ideal_contact import ideal_contact
+from vuf_bringup.paper import paper_runs
+
+VUF = str(Path(sys.executable).with_name("vuf"))
+
+
+def test_paper_writes_the_report_figures_and_metrics(tmp_path):
+    out = tmp_path / "paper"
+    proc = subprocess.run([VUF, "paper", "--out", str(out), "--duration", "3"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode in (0, 1), proc.stderr[-2000:]  # 1: claims fail on runs this short
+    keys = [r.key for r in paper_runs()]
+    assert len(re.findall(r"^\[\s*\d+/11\] ", proc.stdout, re.M)) == len(keys) == 11, proc.stdout  # progress
+    report = (out / "report.md").read_text()
+    claims = re.findall(r"^- \*\*(PASS|FAIL)\*\* (.+)$", report, re.M)
+    assert len(claims) == 7, report
+    assert sum(v == "PASS" for v, _ in claims) == proc.stdout.count("PASS  ")
+    for key in keys:
+        assert f"| {key} |" in report
+    figures = sorted(p.name for p in out.glob("fig1*.png"))
+    assert figures == ["fig13_plane.png", "fig14_incline_trajectory.png", "fig15_incline_force.png",
+                       "fig16_sine_trajectory.png", "fig17_sine_force.png", "fig18_sine_impedance.png"]
+    assert all(f"]({name})" in report for name in figures)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert sorted(metrics) == sorted(keys)
+    plane = next(text for _v, text in claims if text.startswith("5.1 plane"))
+    bound = ideal_contact(m=2.0, d=40.0, k=0.0, k_e=320.0, f_r=5.0, gap=0.005)
+    assert f"overshoots by {bound.overshoot_N:.4f} N" in plane and f"{bound.entry_speed_m_s:.3f} m/s" in plane, plane
+
+
+def test_claims_without_metrics_fail_and_say_why():
+    from vuf_bringup.paper import CLAIMS, check_claims
+
+    short = {"overshoot_N": 0.0, "steady_state_error_N": None, "rms_error_N": None, "max_abs_error_N": None}
+    results = {r.key: {"metrics": {"force": dict(short)}, "f_r": 5.0} for r in paper_runs()}
+    claims = check_claims(results)
+    assert [c.text for c in claims] == list(CLAIMS) and not any(c.passed for c in claims)
+    assert all("too short" in c.numbers and "plane/constant" in c.numbers for c in claims)
