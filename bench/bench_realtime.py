@@ -62,12 +62,13 @@ def bench(rate: int, duration: float) -> dict:
             for msg in BagReader(result.bag_dir).messages(decode=True):
                 counts[msg.topic] = counts.get(msg.topic, 0) + 1
                 if msg.topic == topics.DIAGNOSTICS:
-                    last_diag = msg.decoded
+                    arm_sim = [st for st in msg.decoded.status if st.name == "arm_sim"]
+                    last_diag = arm_sim[0] if arm_sim else last_diag  # the nodes share /diagnostics
     finally:
         stop.set()
         lock.close()
     sampler.join(timeout=5)
-    values = {kv.key: kv.value for kv in last_diag.status[0].values}
+    values = {kv.key: kv.value for kv in last_diag.values}
     steps = int(values["step"])
     in_time = int(values["in_time"])
     return {"bench": "realtime", "rate_hz": rate, "sim_s": duration, "steps": steps,

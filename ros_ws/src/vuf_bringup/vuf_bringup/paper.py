@@ -174,5 +174,6 @@ def write_report(results: Dict[str, Dict[str, Any]], out_dir: Path, figures: Seq
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
-    (out_dir / "metrics.json").write_text(json.dumps({k: r["metrics"] for k, r in results.items()}, indent=2) + "\n")
+    ordered = [r.key for r in paper_runs() if r.key in results]  # the paper's order, not the order runs ended
+    (out_dir / "metrics.json").write_text(json.dumps({k: results[k]["metrics"] for k in ordered}, indent=2) + "\n")
     return path

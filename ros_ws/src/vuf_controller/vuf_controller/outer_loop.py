@@ -43,6 +43,17 @@ class ImpedanceStage:
         self.params = params
         self.safety_params = safety_params or safety.SafetyParams()
         self.state = strategies.initial_state(params)
+
+    @property
+    def params(self) -> ControllerParams:
+        return self._params
+
+    @params.setter
+    def params(self, params: ControllerParams) -> None:
+        # the fuzzy tables are built here, not in the first step after: 0.6 s there would stall
+        # the loop (in real-time mode, 300 steps without a torque)
+        strategies.prepare(params)
+        self._params = params
         self.guard = safety.SafetyState()
         self.values = _rest_values(params)  # the last output (the template while retracting)
 
