@@ -17,7 +17,7 @@ def test_node_list_sees_talker_and_probe(launch):
     launch.start("param_node", cmd=[sys.executable, str(PARAM_NODE)])
     launch.start("param_node", "-r", "__node:=arm_talker", "-r", "__ns:=/arm", name="arm_talker",
                  cmd=[sys.executable, str(PARAM_NODE)])
-    out = run_vuf("node", "list")
+    out = run_vuf("node", "list", "--spin-time", "8", timeout=30.0)  # room for discovery on a loaded CI machine
     assert out.returncode == 0, out.stderr
     names = out.stdout.splitlines()
     for name in ("/param_node", "/arm/arm_talker", "/vuf_test_probe"):

@@ -97,7 +97,14 @@ def test_message_to_yaml_is_rosidl_block_style():
 
 def test_topic_list_shows_talker_topics_with_types(launch):
     start_talker(launch)
-    out = run_vuf("topic", "list", "-t")
+    # the node shows up before its publishers do: wait until the graph has them, and give the
+    # CLI's own discovery room on a loaded machine (CI once saw only /rosout after 3.5 s)
+    _context, node, executor = launch.probe
+    deadline = time.monotonic() + 20.0
+    while not all(node.get_publishers_info_by_topic(t) for t in ("/clock", "/ft_sensor/wrench", "/joint_states")):
+        assert time.monotonic() < deadline, "the talker's publishers never appeared in the graph"
+        executor.spin_once(timeout_sec=0.05)
+    out = run_vuf("topic", "list", "-t", "--spin-time", "8", timeout=30.0)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     for line in ("/clock [rosgraph_msgs/msg/Clock]",
