@@ -27,3 +27,18 @@ def test_node_list_sees_talker_and_probe(launch):
     # the CLI's own node is known locally at once: no discovery spin needed
     everything = run_vuf("node", "list", "--all", "--spin-time", "0.1").stdout.splitlines()
     assert any(n.startswith("/_vuf_cli_") for n in everything), everything
+
+
+def test_a_hung_shutdown_is_cut_short_with_a_message(ros_domain):
+    """CliNode.close() ends the process with its exit code and says so when ROS teardown hangs."""
+    script = ("import time\n"
+              "from vuf_bringup import cli_node\n"
+              "cli_node.SHUTDOWN_GRACE_S = 0.5\n"
+              "cli = cli_node.CliNode()\n"
+              "cli.executor.shutdown = lambda timeout_sec=None: time.sleep(60)\n"
+              "print('done', flush=True)\n"
+              "cli.close(exit_code=0)\n")
+    proc = subprocess.run([sys.executable, "-c", script], env=dict(os.environ), capture_output=True, text=True,
+                          timeout=30)
+    assert proc.returncode == 0 and proc.stdout == "done\n", proc
+    assert "ROS shutdown did not finish within 0.5 s" in proc.stderr, proc.stderr

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import os
 import sys
+import threading
 import time
 from typing import Any, Callable, List, Optional, Sequence, Tuple
 
@@ -25,6 +26,16 @@ HIDDEN_PREFIX = "_"
 # node after 0-3 s (late ones wait for the 3 s builtin announcement/heartbeat period).
 DEFAULT_SPIN_TIME = 3.5
 ECHO_DEFAULT_PROFILE = "sensor_data"  # ros2 topic echo's starting profile
+
+
+SHUTDOWN_GRACE_S = 5.0
+
+
+def _exit_after_hung_shutdown(code: int) -> None:
+    print(f"vuf: ROS shutdown did not finish within {SHUTDOWN_GRACE_S:g} s; exiting without it",
+          file=sys.stderr, flush=True)
+    sys.stdout.flush()
+    os._exit(code)
 
 
 class CliError(Exception):
@@ -76,13 +87,22 @@ class CliNode:
     def __enter__(self) -> "CliNode":
         return self
 
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
+    def __exit__(self, exc_type: Any, *_exc: Any) -> None:
+        self.close(exit_code=0 if exc_type is None else 1)
 
-    def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
+    def close(self, exit_code: int = 0) -> None:
+        """Shut the node and context down. A teardown that hangs (seen once on a loaded CI
+        machine: `topic echo --once` had printed its message, then sat in shutdown for 20 s)
+        is cut short after SHUTDOWN_GRACE_S with a message, so a verb never outlives its work."""
+        watchdog = threading.Timer(SHUTDOWN_GRACE_S, _exit_after_hung_shutdown, args=(exit_code,))
+        watchdog.daemon = True
+        watchdog.start()
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            self.context.try_shutdown()
+        finally:
+            watchdog.cancel()
 
     def ok(self) -> bool:
         return self.context.ok()
