@@ -281,7 +281,7 @@ def topic_hz(args: argparse.Namespace) -> int:
 
         # raw: the rate needs no deserialisation, which keeps up at 1 kHz on a loaded machine;
         # and a deep queue (unless --qos-depth says otherwise): with sensor_data's 5, a burst
-        # while this process waits for a core overwrites samples and the rate reads ~6 % low
+        # that comes while this process waits for a core would overwrite samples and read low
         qos = _subscribe_qos(cli, topic, args)
         if args.qos_depth is None:
             qos.depth = max(qos.depth, HZ_QUEUE_DEPTH)
