@@ -66,6 +66,8 @@ def test_point_and_vector3_stamped(t_ns, frame_id, p):
         v = getattr(back, field)
         assert [v.x, v.y, v.z] == p
         assert cdr.read_vector3_stamped(serialize_message(back)) == (t_ns, frame_id, tuple(p))
+        big_endian = _rosbags(ref, f"geometry_msgs/msg/{kind}Stamped", little_endian=False)
+        assert cdr.read_vector3_stamped(big_endian) == (t_ns, frame_id, tuple(p))
 
 
 @settings(max_examples=300, deadline=None)

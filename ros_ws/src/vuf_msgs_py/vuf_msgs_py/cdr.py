@@ -2,7 +2,7 @@
 
 The graph publishes nine messages per 2 ms step. Building each as a rosidl object and having
 rclpy serialize it costs 40-60 µs in Python; packing the same bytes with one precompiled
-`struct.Struct` costs about 1 µs. Nodes publish these bytes (`Publisher.publish` takes
+`struct.Struct` costs 0.3-4 µs. Nodes publish these bytes (`Publisher.publish` takes
 `bytes`) and read what they subscribe to with the decoders here (`raw=True` subscriptions),
 and the core backend writes them to its bag: both backends record identical bytes.
 

@@ -1,7 +1,10 @@
-"""Build and read the graph's messages from plain numbers.
+"""Build and read the graph's messages from plain numbers, as rosidl message objects.
 
-The nodes and the core backend both build every message through these functions, so both
-backends write the same bytes (this module imports the message packages, not rclpy).
+The per-step traffic of the graph does not go through these objects: the nodes and the core
+backend publish and record the CDR bytes of `vuf_msgs_py.cdr`, which rclpy decodes to the
+same fields and values (tests/vuf_msgs_py/test_cdr.py). These builders serve whatever needs a
+message object: diagnostics, the bag player's /clock, and tests that drive a node with
+ordinary rclpy messages (this module imports the message packages, not rclpy).
 Sim time is an integer count of nanoseconds: step k of a run with period dt is stamped ``k * dt_ns``; seconds are derived from it in one place
 (`seconds`), never accumulated as floats.
 """
