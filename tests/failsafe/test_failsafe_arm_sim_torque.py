@@ -3,14 +3,14 @@ non-finite value, the wrong joint names or the wrong length is refused: arm_sim 
 torque for that step only (the effort it reports in the next joint state), counts it, and
 reports the reason on /diagnostics at once; good commands are applied as sent."""
 import math
-import time
-
-from diagnostic_msgs.msg import DiagnosticArray
-from sensor_msgs.msg import JointState
+import sys
+from pathlib import Path
 
 from vuf_arm_sim.model import JOINT_NAMES
-from vuf_msgs_py import messages, topics
-from vuf_msgs_py.qos import qos_for
+from vuf_msgs_py import messages
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from arm_sim_driver import drive_arm_sim  # noqa: E402
 
 STEPS = 60
 GOOD = [0.5, -1.0, 0.8, -0.1, 0.05, 0.01]  # N*m, within every effort limit
@@ -32,29 +32,11 @@ def _command(k):
 
 
 def test_bad_torque_commands_get_zero_torque_for_their_step(launch, ros_probe):
-    _context, node, executor = ros_probe
-    joints, diags = {}, []
-    pub = node.create_publisher(JointState, topics.TORQUE_CMD, qos_for(topics.TORQUE_CMD))
-
-    def on_joints(msg):
-        stamp = messages.stamp_ns(msg.header.stamp)
-        joints[stamp] = list(msg.effort)
+    def answer(stamp, pub):
         names, effort, _why = _command(stamp // 2_000_000)
-        cmd = messages.joint_state(stamp, names, effort=effort)
-        pub.publish(cmd)
+        pub.publish(messages.joint_state(stamp, names, effort=effort))
 
-    node.create_subscription(JointState, topics.JOINT_STATES, on_joints, qos_for(topics.JOINT_STATES))
-    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
-                             lambda m: diags.extend((messages.stamp_ns(m.header.stamp), s) for s in m.status
-                                                    if s.name == "arm_sim"), qos_for(topics.DIAGNOSTICS))
-    sim = launch.start("arm_sim", "-p", f"duration:={STEPS * 0.002}", "-p", "environment.x_e:=0.9",
-                       "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/joint_states=1', '/diagnostics=1']")
-    deadline = time.monotonic() + 60.0
-    while sim.poll() is None or not any(dict((kv.key, kv.value) for kv in s.values)["step"] == str(STEPS)
-                                        for _t, s in diags):
-        assert time.monotonic() < deadline, "arm_sim did not finish"
-        executor.spin_once(timeout_sec=0.02)
-    assert sim.poll() == 0, sim.stderr_tail()
+    joints, diags, _sim = drive_arm_sim(launch, ros_probe, answer, STEPS)
     assert sorted(joints) == [k * 2_000_000 for k in range(STEPS)]  # states 0 .. STEPS-1, all answered
     bad = [k for k in range(STEPS) if _command(k)[2]]
     for k in range(STEPS - 1):
