@@ -72,7 +72,7 @@ def bench(rate: int, duration: float) -> dict:
     steps = int(values["step"])
     in_time = int(values["in_time"])
     return {"bench": "realtime", "rate_hz": rate, "sim_s": duration, "steps": steps,
-            "in_time_share": round(in_time / max(steps - 1, 1), 5), "missed_commands": int(values["missed_commands"]),
+            "in_time_share": round(in_time / max(steps, 1), 5), "missed_commands": int(values["missed_commands"]),
             "overrun_steps": int(values["overrun_steps"]),
             "latency_ms_p50": _number(values["latency_p50_ms"]), "latency_ms_p99": _number(values["latency_p99_ms"]),
             "latency_samples": int(values["latency_samples"]),

@@ -27,7 +27,8 @@ from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from vuf_msgs_py import cdr, messages, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
-from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
+from vuf_msgs_py.runtime import (MatchGate, SchedulingParams, configure_scheduling, parse_match_requirements,
+                                 run_node)
 
 from .environment import EnvironmentParams
 from .latency import LatencyHistogram
@@ -38,8 +39,10 @@ from .simulation import ArmSimulation, SimParams, check_torque
 from .urdf import load_urdf_text
 
 PARAMETER_GROUPS = (("", SimParams()), ("plant", PlantParams()),
-                    ("environment", EnvironmentParams()), ("sensor", SensorParams()))
+                    ("environment", EnvironmentParams()), ("sensor", SensorParams()),
+                    ("sched", "", SchedulingParams()))
 DIAGNOSTICS_EVERY_S = 1.0
+FINAL_ACK_TIMEOUT_S = 20.0  # at the end of the run, for every reader to acknowledge every state
 MAX_CATCH_UP_STEPS = 50  # real-time mode makes up at most this many late steps (100 ms at 2 ms)
 
 
@@ -49,6 +52,7 @@ class ArmSimNode(Node):
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.params.listeners.append(self._on_params)
+        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         self.sim = ArmSimulation(self._plant_params(), self.params[""])
         self.finished = False
         # Publishers (critical path first: the wrench and joint states start the chain)
@@ -222,15 +226,23 @@ class ArmSimNode(Node):
             f" (zero torque for each); last refused: {sim.last_refusal}" if sim.last_refusal else "")
         values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
                   "refused_commands": refused, "in_contact": bool(sim.output.in_contact),
-                  "mode": sim.sim_params.mode, "in_time": self.in_time, "overrun_steps": self.overrun_steps}
+                  "mode": sim.sim_params.mode, "in_time": self.in_time, "overrun_steps": self.overrun_steps,
+                  "scheduling": self.scheduling}
         if final:  # percentiles walk the histogram: once, not in the periodic reports
             values.update(self.latency.summary_ms())
         self.pub_diag.publish(messages.diagnostic_array(sim.t_ns, [("arm_sim", level, text, values)]))
 
     def _finish(self) -> None:
         self._publish_diagnostics(final=True)
-        for pub in (self.pub_wrench, self.pub_joints, self.pub_clock, self.pub_pose, self.pub_surface, self.pub_diag):
-            pub.wait_for_all_acked(Duration(seconds=2.0))  # nothing published is lost at exit
+        # Nothing published is lost at exit: a reader that fell behind (the recorder of an
+        # overloaded real-time run holds seconds of backlog) gets its retransmissions first.
+        deadline = time.monotonic() + FINAL_ACK_TIMEOUT_S
+        unacked = [pub.topic_name for pub in (self.pub_wrench, self.pub_joints, self.pub_clock, self.pub_pose,
+                                              self.pub_surface, self.pub_diag)
+                   if not pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))]
+        if unacked:
+            self.get_logger().warning(f"not acknowledged by every reader within {FINAL_ACK_TIMEOUT_S:g} s: "
+                                      f"{', '.join(unacked)}; a reader that stopped or fell behind misses the end")
         self.get_logger().info(f"run complete: {self.sim.k} steps, {self.sim.misses} missed commands, "
                                f"{self.sim.refused} refused")
         self.finished = True

@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 from vuf_msgs_py import topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import to_rclpy
-from vuf_msgs_py.runtime import run_node
+from vuf_msgs_py.runtime import SchedulingParams, configure_scheduling, run_node
 from vuf_msgs_py.topics import message_class
 
 from vuf_controller.safety import refuse_unknown_parameters
@@ -57,7 +57,7 @@ class RecorderParams:
             raise ValueError(f"mcap_recorder: unknown topics {unknown}; graph topics are {sorted(topics.TOPICS)}")
 
 
-PARAMETER_GROUPS = (("", RecorderParams(output="<bag directory>")),)
+PARAMETER_GROUPS = (("", RecorderParams(output="<bag directory>")), ("sched", "", SchedulingParams()))
 
 
 def _recording_qos(spec: topics.QoSSpec):
@@ -69,7 +69,8 @@ class McapRecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("mcap_recorder", parameter_overrides=[Parameter("use_sim_time", value=True)])
         # Parameters
-        self.params = ParameterBinding(self, (("", RecorderParams(output="")),))
+        self.params = ParameterBinding(self, (("", RecorderParams(output="")), ("sched", "", SchedulingParams())))
+        configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         p = self.params[""]
         p.validate()
         self.writer = BagWriter(p.output, WriterOptions(chunk_size=p.chunk_size, flush_interval_s=p.flush_interval_s))

@@ -72,20 +72,37 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     matches = [f"{topics.WRENCH}=2", f"{topics.JOINT_STATES}=2", f"{topics.CLOCK_TOPIC}=3", f"{topics.EE_POSE}=1",
                f"{topics.SURFACE}=1", f"{topics.DIAGNOSTICS}=1", f"{topics.TORQUE_CMD}=1"]
     plant = _section_values(scenario.plant, "plant")
+    # Real-time mode: the loop under SCHED_FIFO; the recorder one level below it, so it yields to
+    # the loop yet runs before any normal process (below SCHED_FIFO it fell behind an overloaded
+    # loop and lost what arm_sim could not redeliver). Lockstep has no idle time in a period:
+    # there a FIFO chain starves the recorder (1,345 messages lost in a measured run).
+    priority = run.realtime_priority if run.mode == "realtime" else 0
+    sched = {"realtime_priority": priority}
     return {
         "arm_sim": {"dt": run.dt, "duration": run.duration, "mode": run.mode, "wait_for_matches": matches,
                     "initial_positions": initial_positions(scenario), "plant": plant,
                     "environment": _section_values(scenario.environment, "environment"),
-                    "sensor": _section_values(scenario.sensor, "sensor")},
+                    "sensor": _section_values(scenario.sensor, "sensor"), **sched},
         "impedance_controller": {"use_sim_time": True, "dt": run.dt,
                                  **_section_values(scenario.controller, "controller"),
-                                 "wait_for_matches": [f"{topics.OFFSET}=2", f"{topics.IMPEDANCE_STATE}=1"]},
+                                 "wait_for_matches": [f"{topics.OFFSET}=2", f"{topics.IMPEDANCE_STATE}=1"], **sched},
         "ik_pid": {"use_sim_time": True, "dt": run.dt, "lockstep": run.mode == "lockstep",
                    "reference": _section_values(scenario.reference_params(), "reference"),
                    "pid": _section_values(scenario.pid, "pid"), "ik": _section_values(scenario.ik, "ik"),
-                   "wait_for_matches": [f"{topics.TORQUE_CMD}=1", f"{topics.REFERENCE_POSE}=1"]},
-        "mcap_recorder": {"output": str(bag_dir)},
+                   "wait_for_matches": [f"{topics.TORQUE_CMD}=1", f"{topics.REFERENCE_POSE}=1"], **sched},
+        "mcap_recorder": {"output": str(bag_dir), "realtime_priority": max(priority - 1, 0)},
     }
+
+
+def node_environment(scenario: Scenario, env: Dict[str, str]) -> Dict[str, str]:
+    """The nodes' environment for this scenario. Real-time mode publishes asynchronously: with
+    Fast DDS's default synchronous mode a publish blocked for 5-8 ms every 3 s (its periodic
+    discovery and heartbeat traffic), 0.3 % of the steps at 500 Hz; in lockstep the extra thread
+    hop costs ~25 % of the real-time factor (docs/benchmarks.md). A value the user set is kept."""
+    env = dict(env)
+    if scenario.run.mode == "realtime":
+        env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "ASYNCHRONOUS")
+    return env
 
 
 def write_params_files(params: Dict[str, Dict], folder: Path) -> Dict[str, Path]:
@@ -132,7 +149,7 @@ class GraphRun:
         lock = None
         if self.domain_id is None:
             self.domain_id, lock = lock_domain()
-        env = isolated_env(self.domain_id)
+        env = node_environment(self.scenario, isolated_env(self.domain_id))
         params = write_params_files(node_parameters(self.scenario, self.bag_dir), self.out_dir / "params")
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=self.domain_id)

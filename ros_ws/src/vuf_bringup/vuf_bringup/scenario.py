@@ -47,6 +47,10 @@ class RunParams:
     dt: float = field(default=0.002, metadata={"range": (1e-4, 0.1), "unit": "s", "description": "control period"})
     mode: str = field(default="lockstep", metadata={
         "choices": ("lockstep", "realtime"), "description": "ros backend: lockstep or realtime stepping"})
+    realtime_priority: int = field(default=50, metadata={
+        "range": (0, 99), "description": "realtime mode: SCHED_FIFO priority of arm_sim, impedance_controller and "
+                                         "ik_pid (0 = the normal scheduler; the recorder always runs on it). "
+                                         "Lockstep runs never use it: a FIFO chain starves the recorder"})
 
 
 SECTIONS: Dict[str, Any] = {

@@ -28,7 +28,8 @@ from vuf_arm_sim.model import JOINT_NAMES
 from vuf_msgs_py import cdr, messages, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
-from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
+from vuf_msgs_py.runtime import (MatchGate, SchedulingParams, configure_scheduling, parse_match_requirements,
+                                 run_node)
 
 from . import safety
 from .ik import IKParams
@@ -54,7 +55,8 @@ class IkPidParams:
         "description": "publish nothing before these endpoints are matched ('/topic=n')", "read_only": True})
 
 
-PARAMETER_GROUPS = (("", IkPidParams()), ("reference", ReferenceParams()), ("pid", PIDParams()), ("ik", IKParams()))
+PARAMETER_GROUPS = (("", IkPidParams()), ("reference", ReferenceParams()), ("pid", PIDParams()), ("ik", IKParams()),
+                    ("sched", "", SchedulingParams()))
 
 
 class IkPidNode(Node):
@@ -62,6 +64,7 @@ class IkPidNode(Node):
         super().__init__("ik_pid")
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
+        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         self.loop = InnerLoop()
         self.state = InnerLoopState()
         self.joints = {}  # stamp -> (q, qd) waiting for its offset (lockstep)

@@ -27,7 +27,8 @@ from std_srvs.srv import Trigger
 from vuf_msgs_py import cdr, messages, state_layout, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
-from vuf_msgs_py.runtime import MatchGate, parse_match_requirements, run_node
+from vuf_msgs_py.runtime import (MatchGate, SchedulingParams, configure_scheduling, parse_match_requirements,
+                                 run_node)
 
 from . import safety
 from .outer_loop import ImpedanceStage
@@ -44,7 +45,7 @@ class ImpedanceNodeParams:
 
 
 PARAMETER_GROUPS = (("node", "", ImpedanceNodeParams()), ("controller", "", ControllerParams()),
-                    ("safety", "", safety.SafetyParams()))
+                    ("safety", "", safety.SafetyParams()), ("sched", "", SchedulingParams()))
 
 
 class ImpedanceControllerNode(Node):
@@ -53,6 +54,7 @@ class ImpedanceControllerNode(Node):
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.params.listeners.append(self._on_params)
+        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         self.stage = ImpedanceStage(self.params["controller"], self.params["safety"])
         self.pending = []  # samples that came before the gate opened
         self.diag_gate = safety.DiagnosticsGate()

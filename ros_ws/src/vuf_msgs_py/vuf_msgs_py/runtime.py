@@ -4,20 +4,65 @@
 the PyPI wheel does not); SIGINT/SIGTERM raise ExternalShutdownException or
 KeyboardInterrupt, both end the node quietly, and a node may end its own run by setting
 ``node.finished`` (arm_sim does at the end of the scenario's duration).
+
+Once the node is built, its start-up heap is frozen out of the garbage collector, and a node
+that asks for it runs under SCHED_FIFO (`configure_scheduling`): both are what real-time mode
+needs from a Python process (docs/benchmarks.md, bench_realtime).
 """
 from __future__ import annotations
 
+import gc
+import os
 import signal
 import sys
+from dataclasses import dataclass, field
 from typing import Callable, List, Optional
+
+
+@dataclass(frozen=True)
+class SchedulingParams:
+    """How the node's threads are scheduled (the loop nodes declare it; the orchestrator sets
+    it in real-time mode only: a FIFO chain in lockstep starves the recorder)."""
+
+    realtime_priority: int = field(default=0, metadata={
+        "range": (0, 99), "unit": "",
+        "description": "SCHED_FIFO priority of all this node's threads, set at start-up (1-99; 0 = the normal "
+                       "scheduler). Needs root, CAP_SYS_NICE or an rtprio limit (docker run --cap-add=SYS_NICE); "
+                       "if refused, the node warns and runs on the normal scheduler",
+        "read_only": True})
+
+
+def configure_scheduling(priority: int, warn: Callable[[str], None]) -> str:
+    """Put every thread of this process (the DDS threads included) under SCHED_FIFO at
+    `priority`; later threads inherit it. Returns what the node runs under, for diagnostics;
+    a refusal is passed to `warn` (as ros2_control's controller manager does), not raised."""
+    if not 0 <= int(priority) <= 99:
+        raise ValueError(f"realtime_priority = {priority!r}: expected 0 .. 99")
+    if priority == 0:
+        return "SCHED_OTHER"
+    try:
+        for tid in sorted(int(t) for t in os.listdir("/proc/self/task")):
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, AttributeError) as err:  # AttributeError: no sched_setscheduler (not Linux)
+        message = (f"could not set SCHED_FIFO priority {priority} ({err}); running on the normal scheduler, "
+                   "so real-time deadlines can be missed under load (grant CAP_SYS_NICE or an rtprio limit)")
+        warn(message)
+        return f"SCHED_OTHER (SCHED_FIFO {priority} refused: {err})"
+    return f"SCHED_FIFO {priority}"
+
+
+def freeze_startup_heap() -> None:
+    """Collect once, then move every object alive now out of the collector's reach: a full
+    collection of a node's start-up heap (rclpy, numpy, Pinocchio, the fuzzy tables) takes
+    ~7 ms here, 3.5 periods at 500 Hz, and it would come at random steps."""
+    gc.collect()
+    gc.freeze()
 
 
 def make_executor():
     """The executor our nodes spin: rclpy's EventsExecutor (about twice as fast per message as
     the SingleThreadedExecutor here, measured in docs/benchmarks.md), driven by spin_once so that
     it returns on shutdown; VUF_EXECUTOR=single selects the SingleThreadedExecutor."""
-    import os
-
     if os.environ.get("VUF_EXECUTOR", "events") == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -37,6 +82,7 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
     code = 0
     try:
         node = factory()
+        freeze_startup_heap()
         executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, "finished", False):

@@ -1,0 +1,87 @@
+"""A real-time run through the orchestrator: the loop nodes under SCHED_FIFO at the scenario's
+priority, the recorder one level below, asynchronous publication; lockstep runs none of it. The
+kernel's account (/proc) is the truth, and arm_sim reports what it runs under."""
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from vuf_bringup import scenario as scenarios
+from vuf_bringup.bag.reader import BagReader
+from vuf_bringup.orchestrator import GraphRun, node_environment, node_parameters
+from vuf_msgs_py import topics
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from procfs import SCHED_FIFO, thread_policies  # noqa: E402
+
+LOOP = ("arm_sim", "impedance_controller", "ik_pid")
+
+
+def test_realtime_parameters_and_environment():
+    rt = scenarios.load("incline", ["mode=realtime", "realtime_priority=30"], duration=1.0)
+    params = node_parameters(rt, Path("/tmp/bag"))
+    assert {n: params[n]["realtime_priority"] for n in (*LOOP, "mcap_recorder")} == {
+        "arm_sim": 30, "impedance_controller": 30, "ik_pid": 30, "mcap_recorder": 29}
+    assert node_environment(rt, {})["RMW_FASTRTPS_PUBLICATION_MODE"] == "ASYNCHRONOUS"
+    assert node_environment(rt, {"RMW_FASTRTPS_PUBLICATION_MODE": "SYNCHRONOUS"})[
+        "RMW_FASTRTPS_PUBLICATION_MODE"] == "SYNCHRONOUS"  # the user's choice is kept
+
+    lockstep = scenarios.load("incline", ["realtime_priority=30"], duration=1.0)
+    params = node_parameters(lockstep, Path("/tmp/bag"))
+    assert all(params[n]["realtime_priority"] == 0 for n in (*LOOP, "mcap_recorder"))
+    assert "RMW_FASTRTPS_PUBLICATION_MODE" not in node_environment(lockstep, {})
+
+
+def test_out_of_range_priority_is_refused_by_the_scenario():
+    with pytest.raises(ValueError, match="realtime_priority"):
+        scenarios.load("incline", ["mode=realtime", "realtime_priority=120"], duration=1.0)
+
+
+def _fifo_permitted() -> bool:
+    return subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, os.SCHED_FIFO, "
+                           "os.sched_param(1))"], capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(not _fifo_permitted(), reason="this machine refuses SCHED_FIFO (no CAP_SYS_NICE)")
+def test_realtime_run_schedules_the_loop_fifo(tmp_path, ros_domain):
+    sc = scenarios.load("incline", ["mode=realtime", "realtime_priority=20"], duration=3.0)
+    graph = GraphRun(sc, tmp_path, domain_id=ros_domain)
+    seen, done = {}, threading.Event()
+
+    def watch():  # read each node's threads once it has built its node (diagnostics prove that)
+        while not done.is_set():
+            for name, proc in list(graph.processes.items()):
+                try:
+                    policies = thread_policies(proc.pid)
+                except OSError:
+                    continue
+                if len(policies) > 3:  # DDS threads are up
+                    seen[name] = set(policies.values())
+            time.sleep(0.1)  # sampling period, not a synchronisation
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        result = graph.run()
+    finally:
+        done.set()
+        watcher.join(timeout=5)
+    assert result.lost == {}
+    for name in LOOP:
+        assert seen[name] == {(SCHED_FIFO, 20)}, (name, seen[name])
+    assert seen["mcap_recorder"] == {(SCHED_FIFO, 19)}, seen["mcap_recorder"]
+    reports = [kv.value for msg in BagReader(result.bag_dir).messages([topics.DIAGNOSTICS], decode=True)
+               for st in msg.decoded.status if st.name == "arm_sim" for kv in st.values if kv.key == "scheduling"]
+    assert reports and set(reports) == {"SCHED_FIFO 20"}
+
+
+def test_lockstep_run_stays_on_the_normal_scheduler(tmp_path, ros_domain):
+    sc = scenarios.load("incline", ["realtime_priority=20"], duration=0.2)
+    graph = GraphRun(sc, tmp_path, domain_id=ros_domain)
+    result = graph.run()
+    reports = [kv.value for msg in BagReader(result.bag_dir).messages([topics.DIAGNOSTICS], decode=True)
+               for st in msg.decoded.status if st.name == "arm_sim" for kv in st.values if kv.key == "scheduling"]
+    assert reports and set(reports) == {"SCHED_OTHER"}
