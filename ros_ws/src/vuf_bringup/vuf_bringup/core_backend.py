@@ -3,8 +3,8 @@
 The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop`), fed with
 the same numbers the nodes read from their messages (decoded from the same CDR bytes), and
 every message encoded by the same `vuf_msgs_py.cdr` functions the nodes publish with and
-written to the same kind of bag: the analysis tools cannot tell the backends apart, and the
-force traces are equal sample for sample.
+written to the same kind of bag (by a `BagWriterProcess`, on the other core): the analysis
+tools cannot tell the backends apart, and the force traces are equal sample for sample.
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from vuf_controller.outer_loop import ImpedanceStage
 from vuf_msgs_py import cdr, messages, state_layout, topics
 from vuf_msgs_py.messages import quaternion_from_matrix
 
-from .bag.writer import BagWriter
+from .bag.writer_process import BagWriterProcess
 from .orchestrator import initial_positions
 from .scenario import Scenario
 
@@ -49,8 +49,7 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
     inner_params = InnerLoopParams(scenario.reference_params(), scenario.pid, scenario.ik)
     inner_state = InnerLoopState()
     bag_dir = Path(out_dir) / "bag"
-    writer = BagWriter(bag_dir)
-    writer.add_graph_topics()
+    writer = BagWriterProcess(bag_dir)
     write = _writer(writer)
     write(topics.ROBOT_DESCRIPTION, String(data=load_urdf_text()), 0)
     diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
@@ -97,7 +96,7 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
     return CoreRunResult(bag_dir, time.monotonic() - start, sim.k, writer.counts)
 
 
-def _writer(writer: BagWriter):
+def _writer(writer: BagWriterProcess):
     def write(topic: str, msg, t_ns: int) -> None:
         writer.write(topic, serialize_message(msg), t_ns)
     return write
