@@ -1,6 +1,8 @@
 """A real-time run through the orchestrator: the loop nodes under SCHED_FIFO at the scenario's
 priority, the recorder one level below, asynchronous publication; lockstep runs none of it. The
 kernel's account (/proc) is the truth, and arm_sim reports what it runs under."""
+import os
+import signal
 import subprocess
 import sys
 import threading
@@ -85,3 +87,37 @@ def test_lockstep_run_stays_on_the_normal_scheduler(tmp_path, ros_domain):
     reports = [kv.value for msg in BagReader(result.bag_dir).messages([topics.DIAGNOSTICS], decode=True)
                for st in msg.decoded.status if st.name == "arm_sim" for kv in st.values if kv.key == "scheduling"]
     assert reports and set(reports) == {"SCHED_OTHER"}
+
+
+def test_a_graph_that_stops_making_progress_ends_the_run(tmp_path, ros_domain, ros_probe):
+    """A livelocked or frozen node (here arm_sim stopped by SIGSTOP after its first step)
+    must not hang the run: no sim-time progress for stall_timeout_s raises and stops every node."""
+    from rosgraph_msgs.msg import Clock
+    from vuf_bringup.orchestrator import RunStalled
+    from vuf_msgs_py.qos import qos_for
+
+    _context, node, executor = ros_probe
+    ticks = []
+    node.create_subscription(Clock, topics.CLOCK_TOPIC, ticks.append, qos_for(topics.CLOCK_TOPIC))
+    sc = scenarios.load("incline", duration=30.0)
+    graph = GraphRun(sc, tmp_path, domain_id=ros_domain, stall_timeout_s=3.0)
+    outcome = {}
+
+    def run():
+        try:
+            graph.run()
+        except BaseException as err:  # what the run raised, for the test thread
+            outcome["error"] = err
+
+    runner = threading.Thread(target=run, daemon=True)
+    runner.start()
+    deadline = time.monotonic() + 90.0
+    while not ticks:
+        assert time.monotonic() < deadline and runner.is_alive(), outcome
+        executor.spin_once(timeout_sec=0.05)
+    os.kill(graph.processes["arm_sim"].pid, signal.SIGSTOP)
+    runner.join(timeout=60.0)
+    assert not runner.is_alive(), "the run did not end"
+    assert isinstance(outcome.get("error"), RunStalled), outcome
+    assert "sim time stood at" in str(outcome["error"])
+    assert all(proc.poll() is not None for proc in graph.processes.values())

@@ -52,7 +52,6 @@ class ArmSimNode(Node):
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.params.listeners.append(self._on_params)
-        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         self.sim = ArmSimulation(self._plant_params(), self.params[""])
         self.finished = False
         # Publishers (critical path first: the wrench and joint states start the chain)
@@ -92,6 +91,8 @@ class ArmSimNode(Node):
             near = {n: difflib.get_close_matches(n, list(self._parameters), n=1) for n in unknown}
             raise ValueError("arm_sim: unknown parameter(s) " + ", ".join(
                 f"{n!r}" + (f" (did you mean {near[n][0]!r}?)" if near[n] else "") for n in unknown))
+        # Scheduling last: threads started during set-up stay on the normal scheduler
+        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
 
     def _publisher(self, msg_type, name):
         return self.create_publisher(msg_type, name, qos_for(name))

@@ -70,7 +70,6 @@ class McapRecorderNode(Node):
         super().__init__("mcap_recorder", parameter_overrides=[Parameter("use_sim_time", value=True)])
         # Parameters
         self.params = ParameterBinding(self, (("", RecorderParams(output="")), ("sched", "", SchedulingParams())))
-        configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         p = self.params[""]
         p.validate()
         self.writer = BagWriter(p.output, WriterOptions(chunk_size=p.chunk_size, flush_interval_s=p.flush_interval_s))
@@ -93,6 +92,8 @@ class McapRecorderNode(Node):
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_stop_signal)
         self.get_logger().info(f"recording {len(p.topics)} topics to {p.output}")
+        # Scheduling last: threads started during set-up stay on the normal scheduler
+        configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
 
     def _on_stop_signal(self, _signum, _frame) -> None:
         self.finished = True

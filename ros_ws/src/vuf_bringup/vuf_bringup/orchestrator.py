@@ -39,6 +39,13 @@ from .scenario import Scenario, _section_values
 STEPPED_TOPICS = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
                   topics.OFFSET, topics.IMPEDANCE_STATE, topics.REFERENCE_POSE, topics.TORQUE_CMD)
 NODES = ("mcap_recorder", "impedance_controller", "ik_pid", "arm_sim")
+# No sim-time progress for this long ends a run; arm_sim's final acknowledgement wait (20 s)
+# and its lockstep command timeout (1 s a step) are well inside it.
+STALL_TIMEOUT_S = 60.0
+
+
+class RunStalled(RuntimeError):
+    """The graph stopped making progress while every node was alive."""
 
 
 class NodeDied(RuntimeError):
@@ -133,8 +140,9 @@ class GraphRun:
     """One scenario through the real node graph."""
 
     def __init__(self, scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None,
-                 domain_id: Optional[int] = None) -> None:
+                 domain_id: Optional[int] = None, stall_timeout_s: float = STALL_TIMEOUT_S) -> None:
         self.scenario = scenario
+        self.stall_timeout_s = stall_timeout_s
         self.out_dir = Path(out_dir)
         self.bag_dir = self.out_dir / "bag"
         self.progress = progress
@@ -207,9 +215,15 @@ class GraphRun:
         sub = probe.create_subscription(Clock, topics.CLOCK_TOPIC, on_clock, qos_for(topics.CLOCK_TOPIC))
         arm = self.processes["arm_sim"]
         last_report = 0.0
+        seen, moved_at = latest[0], time.monotonic()
         while arm.poll() is None:
             self._check_alive()
             executor.spin_once(timeout_sec=0.05)
+            if latest[0] != seen:
+                seen, moved_at = latest[0], time.monotonic()
+            elif time.monotonic() - moved_at > self.stall_timeout_s:  # arm_sim alone bounds each step
+                raise RunStalled(f"sim time stood at {seen:.3f} s for {self.stall_timeout_s:g} s of wall time while "
+                                 f"arm_sim ran; stopping the nodes (bag so far: {self.bag_dir})")
             if self.progress and time.monotonic() - last_report > 0.2:
                 self.progress(latest[0])
                 last_report = time.monotonic()

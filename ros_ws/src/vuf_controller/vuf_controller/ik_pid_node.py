@@ -64,7 +64,6 @@ class IkPidNode(Node):
         super().__init__("ik_pid")
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
-        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         self.loop = InnerLoop()
         self.state = InnerLoopState()
         self.joints = {}  # stamp -> (q, qd) waiting for its offset (lockstep)
@@ -95,6 +94,8 @@ class IkPidNode(Node):
         # Timers (sim time with use_sim_time)
         self.create_timer(0.002, self._on_tick)
         safety.refuse_unknown_parameters(self)
+        # Scheduling last: threads started during set-up stay on the normal scheduler
+        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
 
     def _inner_params(self) -> InnerLoopParams:
         return InnerLoopParams(self.params["reference"], self.params["pid"], self.params["ik"])

@@ -54,7 +54,6 @@ class ImpedanceControllerNode(Node):
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.params.listeners.append(self._on_params)
-        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
         self.stage = ImpedanceStage(self.params["controller"], self.params["safety"])
         self.pending = []  # samples that came before the gate opened
         self.diag_gate = safety.DiagnosticsGate()
@@ -74,8 +73,11 @@ class ImpedanceControllerNode(Node):
         # Timers (sim time with use_sim_time)
         self.create_timer(0.002, self._on_tick)
         safety.refuse_unknown_parameters(self)
+        # Scheduling last: threads started during set-up stay on the normal scheduler
+        self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
 
     # Callbacks
+
     def _on_params(self, updated) -> None:
         if "controller" in updated:
             self.stage.params = self.params["controller"]
