@@ -33,8 +33,9 @@ class SchedulingParams:
 
 
 def configure_scheduling(priority: int, warn: Callable[[str], None]) -> str:
-    """Put every thread of this process (the DDS threads included) under SCHED_FIFO at
-    `priority`; later threads inherit it. Returns what the node runs under, for diagnostics;
+    """Put every thread of this process (the DDS threads included: they carry the messages
+    between the callbacks) under SCHED_FIFO at `priority`; later threads inherit it, so nodes
+    call this at the end of their set-up. Returns what the node runs under, for diagnostics;
     a refusal is passed to `warn` (as ros2_control's controller manager does), not raised."""
     if not 0 <= int(priority) <= 99:
         raise ValueError(f"realtime_priority = {priority!r}: expected 0 .. 99")
@@ -42,7 +43,10 @@ def configure_scheduling(priority: int, warn: Callable[[str], None]) -> str:
         return "SCHED_OTHER"
     try:
         for tid in sorted(int(t) for t in os.listdir("/proc/self/task")):
-            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)))
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(priority)))
+            except ProcessLookupError:  # a thread that ended meanwhile
+                pass
     except (OSError, AttributeError) as err:  # AttributeError: no sched_setscheduler (not Linux)
         message = (f"could not set SCHED_FIFO priority {priority} ({err}); running on the normal scheduler, "
                    "so real-time deadlines can be missed under load (grant CAP_SYS_NICE or an rtprio limit)")
