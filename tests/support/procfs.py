@@ -12,3 +12,12 @@ def thread_policies(pid: int) -> dict:
         fields = Path(f"/proc/{pid}/task/{tid}/stat").read_text().rpartition(")")[2].split()
         out[int(tid)] = (int(fields[38]), int(fields[37]))  # counted from field 3 (state)
     return out
+
+
+def fifo_permitted() -> bool:
+    """Whether a process of ours may take SCHED_FIFO here (root, CAP_SYS_NICE or rtprio)."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, os.SCHED_FIFO, "
+                           "os.sched_param(1))"], capture_output=True).returncode == 0

@@ -3,7 +3,6 @@ priority, the recorder one level below, asynchronous publication; lockstep runs 
 kernel's account (/proc) is the truth, and arm_sim reports what it runs under."""
 import os
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -17,7 +16,7 @@ from vuf_bringup.orchestrator import GraphRun, node_environment, node_parameters
 from vuf_msgs_py import topics
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
-from procfs import SCHED_FIFO, thread_policies  # noqa: E402
+from procfs import SCHED_FIFO, SCHED_OTHER, fifo_permitted, thread_policies  # noqa: E402
 
 LOOP = ("arm_sim", "impedance_controller", "ik_pid")
 
@@ -42,13 +41,9 @@ def test_out_of_range_priority_is_refused_by_the_scenario():
         scenarios.load("incline", ["mode=realtime", "realtime_priority=120"], duration=1.0)
 
 
-def _fifo_permitted() -> bool:
-    return subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, os.SCHED_FIFO, "
-                           "os.sched_param(1))"], capture_output=True).returncode == 0
-
-
-@pytest.mark.skipif(not _fifo_permitted(), reason="this machine refuses SCHED_FIFO (no CAP_SYS_NICE)")
 def test_realtime_run_schedules_the_loop_fifo(tmp_path, ros_domain):
+    """Where the machine refuses SCHED_FIFO, the run goes on and arm_sim reports the refusal."""
+    permitted = fifo_permitted()
     sc = scenarios.load("incline", ["mode=realtime", "realtime_priority=20"], duration=3.0)
     graph = GraphRun(sc, tmp_path, domain_id=ros_domain)
     seen, done = {}, threading.Event()
@@ -72,11 +67,15 @@ def test_realtime_run_schedules_the_loop_fifo(tmp_path, ros_domain):
         done.set()
         watcher.join(timeout=5)
     assert result.lost == {}
+    reports = [kv.value for msg in BagReader(result.bag_dir).messages([topics.DIAGNOSTICS], decode=True)
+               for st in msg.decoded.status if st.name == "arm_sim" for kv in st.values if kv.key == "scheduling"]
+    if not permitted:
+        assert all(seen[name] == {(SCHED_OTHER, 0)} for name in (*LOOP, "mcap_recorder")), seen
+        assert reports and all(r.startswith("SCHED_OTHER (SCHED_FIFO 20 refused") for r in reports), reports
+        return
     for name in LOOP:
         assert seen[name] == {(SCHED_FIFO, 20)}, (name, seen[name])
     assert seen["mcap_recorder"] == {(SCHED_FIFO, 19)}, seen["mcap_recorder"]
-    reports = [kv.value for msg in BagReader(result.bag_dir).messages([topics.DIAGNOSTICS], decode=True)
-               for st in msg.decoded.status if st.name == "arm_sim" for kv in st.values if kv.key == "scheduling"]
     assert reports and set(reports) == {"SCHED_FIFO 20"}
 
 

@@ -12,13 +12,7 @@ import pytest
 from vuf_msgs_py import runtime
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
-from procfs import SCHED_FIFO, thread_policies  # noqa: E402
-
-
-def fifo_permitted() -> bool:
-    probe = subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, os.SCHED_FIFO, "
-                            "os.sched_param(1))"], capture_output=True)
-    return probe.returncode == 0
+from procfs import SCHED_FIFO, SCHED_OTHER, fifo_permitted, thread_policies  # noqa: E402
 
 
 def test_priority_zero_leaves_the_normal_scheduler():
@@ -45,9 +39,10 @@ def test_a_refusal_warns_and_says_so(monkeypatch):
     assert "Operation not permitted" in warnings[0]
 
 
-@pytest.mark.skipif(not fifo_permitted(), reason="this machine refuses SCHED_FIFO (no CAP_SYS_NICE)")
 def test_every_thread_runs_fifo_including_those_started_before_and_after():
+    """Where the machine refuses SCHED_FIFO, the same process must say so and stay normal."""
     # In a child process: a FIFO test process would outrank the rest of the test run.
+    permitted = fifo_permitted()
     script = (
         "import os, threading, time\n"
         "from vuf_msgs_py import runtime\n"
@@ -61,11 +56,17 @@ def test_every_thread_runs_fifo_including_those_started_before_and_after():
     child = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                              text=True)
     try:
-        assert child.stdout.readline().strip() == "SCHED_FIFO 7"
-        assert child.stdout.readline().strip() == "threads 3"
+        lines = [child.stdout.readline().strip() for _ in range(3 if not permitted else 2)]
+        assert lines[-1] == "threads 3"
         policies = thread_policies(child.pid)
         assert len(policies) >= 3
-        assert set(policies.values()) == {(SCHED_FIFO, 7)}, policies
+        if permitted:
+            assert lines[0] == "SCHED_FIFO 7"
+            assert set(policies.values()) == {(SCHED_FIFO, 7)}, policies
+        else:  # the warning, then the status
+            assert lines[0].startswith("could not set SCHED_FIFO priority 7"), lines
+            assert lines[1].startswith("SCHED_OTHER (SCHED_FIFO 7 refused"), lines
+            assert set(policies.values()) == {(SCHED_OTHER, 0)}, policies
     finally:
         child.communicate("\n", timeout=10)
 
