@@ -68,7 +68,7 @@ def test_monitor_counts_exactly_the_violating_steps():
 
 
 def test_monitor_flags_a_damping_below_psi_m():
-    params = ControllerParams(guard_mode="monitor", d=3.0, m=2.0, guard_psi=2.0, strategy="vuf_mraic")
+    params = ControllerParams(guard_mode="monitor", d=3.0, d_min=1.0, m=2.0, guard_psi=2.0, strategy="vuf_mraic")
     _, _, flags, counts = _drive(params, np.full(200, 5.0))
     assert flags.all() and counts[-1] == 200
 

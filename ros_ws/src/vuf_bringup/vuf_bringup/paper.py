@@ -44,7 +44,39 @@ def paper_runs() -> List[PaperRun]:
     runs.append(PaperRun("sine/ftsmc", "sine", "ftsmc", ("controller.d=40", "controller.k=0"), "FTSMC"))
     runs.append(PaperRun("sine/vuf_mraic", "sine", "vuf_mraic", ("controller.d=40", "controller.k=40"),
                          "VUF-MRAIC d0=40, k0=40"))
+    return runs + ablation_runs()
+
+
+#: the ablation of issue 13: each part of VUF-MRAIC switched off alone, same surfaces and gains
+ABLATION: Tuple[Tuple[str, str, Tuple[str, ...], str], ...] = (
+    ("mrac_only", "vuf_mraic", ("controller.g_d=0", "controller.g_k=0"), "MRAC only (delta_d = delta_k = 0)"),
+    ("vuf_only", "vuf_mraic", ("controller.mrac_gamma=0",), "variable universe only (k_a = 1)"),
+    ("table1", "vuf_mraic", ("controller.rule_base=table1",), "VUF-MRAIC, Table 1 as printed"),
+)
+
+
+def ablation_runs() -> List[PaperRun]:
+    """MRAC only, variable universe only and Table 1's rule base on each surface, at the gains
+    of that surface's VUF-MRAIC run (sine: d0 = 40, k0 = 40); plus constant d = 40 on the incline
+    (the other surfaces have it already)."""
+    runs = [PaperRun("incline/constant_d40", "incline", "constant", ("controller.d=40", "controller.k=0"),
+                     "constant d=40")]
+    for name in ("plane", "incline", "sine"):
+        base = ("controller.d=40", "controller.k=40" if name == "sine" else "controller.k=0")
+        for key, strategy, extra, label in ABLATION:
+            runs.append(PaperRun(f"{name}/{key}", name, strategy, base + extra, label))
     return runs
+
+
+#: the ablation table's columns: (label, key per surface)
+ABLATION_COLUMNS: Tuple[Tuple[str, Dict[str, str]], ...] = (
+    ("constant d = 40", {"plane": "plane/constant", "incline": "incline/constant_d40", "sine": "sine/constant_d40"}),
+    ("MRAC only", {s: f"{s}/mrac_only" for s in ("plane", "incline", "sine")}),
+    ("variable universe only", {s: f"{s}/vuf_only" for s in ("plane", "incline", "sine")}),
+    ("VUF-MRAIC", {s: f"{s}/vuf_mraic" for s in ("plane", "incline", "sine")}),
+    ("VUF-MRAIC, Table 1", {s: f"{s}/table1" for s in ("plane", "incline", "sine")}),
+    ("FTSMC", {s: f"{s}/ftsmc" for s in ("plane", "incline", "sine")}),
+)
 
 
 def _run_one(run: PaperRun, out_dir: str, backend: str, duration: Optional[float]) -> Dict[str, Any]:
@@ -84,6 +116,7 @@ class Claim:
     text: str
     passed: bool
     numbers: str
+    kind: str = ""   # whose claim and whose number: the paper's, calibrated (from what), or our tolerance
 
 
 def check_claims(results: Dict[str, Dict[str, Any]]) -> List[Claim]:
@@ -93,8 +126,9 @@ def check_claims(results: Dict[str, Dict[str, Any]]) -> List[Claim]:
     missing = sorted(key for key, f in force.items() if any(f.get(name) is None for name in _CLAIM_METRICS))
     if missing:
         return [Claim(text, False, "not measured: no error metrics for " + ", ".join(missing) + " (they start "
-                      "2 s after contact: is the run too short?)") for text in CLAIMS]
-    return _check(force, results)
+                      "2 s after contact: is the run too short?)", kind) for text, kind in zip(CLAIMS, KINDS)]
+    claims = _check(force, results) + _check_issue13(force, results)
+    return [Claim(c.text, c.passed, c.numbers, kind) for c, kind in zip(claims, KINDS)]
 
 
 CLAIMS = ("5.1 plane, constant d = 40: no overshoot (≤ 2 % of f_r) and |ss error| ≤ 0.05 N",
@@ -103,7 +137,20 @@ CLAIMS = ("5.1 plane, constant d = 40: no overshoot (≤ 2 % of f_r) and |ss err
           "5.2 incline, FTSMC (reconstruction): reaches f_r, |ss error| ≤ 0.1 N",
           "5.3 sine, VUF-MRAIC: RMS error ≤ 1/3 of the best constant impedance (d ∈ {40, 100, 350})",
           "5.3 sine, constant impedance: the error persists for every d (max |error| > 0.1 N)",
-          "5.3 sine, FTSMC (reconstruction): tracks better than the best constant impedance")
+          "5.3 sine, FTSMC (reconstruction): tracks better than the best constant impedance",
+          "smooth contact, VUF-MRAIC: from first touch to f_r no dip > 0.1 N below the running maximum, "
+          "overshoot ≤ 5 % of f_r, on plane, incline and sine",
+          "ablation: the variable universe improves on MRAC alone (rms error ≤ MRAC only's on every surface)")
+KINDS = ("the paper's claim ('no oscillation'); the 2 % is our tolerance",
+         "calibrated: DESIGN §4 chooses the incline's slope so that d = 350 settles at 6.8 N; this checks the "
+         "calibration, not the method",
+         "the paper's claim (tracks f_r on the incline); the 0.05 N is our tolerance",
+         "our reconstruction of the paper's baseline; the 0.1 N is our tolerance",
+         "our target (DESIGN §10); the paper claims better tracking than constant impedance, without a ratio",
+         "the paper's claim",
+         "the paper's claim about its baseline, on our reconstruction",
+         "our target (issue 13); the paper describes the contact as smooth",
+         "our measurement (issue 13): which part does the work")
 _CLAIM_METRICS = ("overshoot_N", "steady_state_error_N", "rms_error_N", "max_abs_error_N")
 
 
@@ -146,6 +193,47 @@ def _check(force: Dict[str, Dict[str, Any]], results: Dict[str, Dict[str, Any]])
     return claims
 
 
+def _check_issue13(force: Dict[str, Dict[str, Any]], results: Dict[str, Dict[str, Any]]) -> List[Claim]:
+    f_r = results["plane/constant"]["f_r"]
+    claims = []
+    parts, ok = [], True
+    for name in ("plane", "incline", "sine"):
+        f = force[f"{name}/vuf_mraic"]
+        dip, over = f.get("contact_dip_N"), f["overshoot_N"]
+        ok = ok and dip is not None and dip <= 0.1 and over <= 0.05 * f_r
+        parts.append(f"{name} dip {_fmt(dip, '{:.3f}')} N, overshoot {over:.3f} N")
+    claims.append(Claim(CLAIMS[7], ok, "; ".join(parts) + f" (limits 0.1 N, {0.05 * f_r:.2f} N)"))
+    parts, ok = [], True
+    for name in ("plane", "incline", "sine"):
+        both, mrac = force[f"{name}/vuf_mraic"]["rms_error_N"], force[f"{name}/mrac_only"]["rms_error_N"]
+        ok = ok and both <= mrac
+        parts.append(f"{name} {both:.4f} vs {mrac:.4f} N")
+    claims.append(Claim(CLAIMS[8], ok, "VUF-MRAIC vs MRAC only: " + "; ".join(parts)))
+    return claims
+
+
+def ablation_table(results: Dict[str, Dict[str, Any]]) -> str:
+    """One row per variant, per surface: rms error (t >= contact + 2 s), overshoot, |ss error|,
+    and the range of d(t) after contact."""
+    surfaces = ("plane", "incline", "sine")
+    head = "| variant | " + " | ".join(f"{s}: rms / overshoot / ss (N); d range" for s in surfaces) + " |"
+    rows = [head, "|---|" + "---|" * len(surfaces)]
+    for label, keys in ABLATION_COLUMNS:
+        cells = []
+        for s in surfaces:
+            r = results.get(keys[s])
+            if r is None:
+                cells.append("—")
+                continue
+            f = r["metrics"]["force"]
+            d = r["series"].get("d")
+            span = f"{min(d):.0f}–{max(d):.0f}" if d is not None and len(d) else "n/a"
+            cells.append(f"{_fmt(f['rms_error_N'], '{:.4f}')} / {_fmt(f['overshoot_N'], '{:.3f}')} / "
+                         f"{_fmt(f['steady_state_error_N'])}; {span}")
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
 def metrics_table(results: Dict[str, Dict[str, Any]]) -> str:
     rows = ["| run | settings | contact (s) | ss error (N) | rms error (N) | max abs error (N) | overshoot (N) | settling (s) |",
             "|---|---|---|---|---|---|---|---|"]
@@ -168,8 +256,14 @@ def write_report(results: Dict[str, Dict[str, Any]], out_dir: Path, figures: Seq
              "25 s; d = 40 unless stated. FTSMC is our reconstruction of the paper's reference [15] "
              "(the paper does not print its law).", "",
              f"## Claims: {passed} of {len(claims)} pass", ""]
-    lines += [f"- **{'PASS' if c.passed else 'FAIL'}** {c.text}: {c.numbers}" for c in claims]
-    lines += ["", "## Metrics (DESIGN §7; errors over t ≥ contact + 2 s, steady state = last 20 %)", "",
+    lines += [f"- **{'PASS' if c.passed else 'FAIL'}** {c.text}: {c.numbers} *({c.kind})*" for c in claims]
+    lines += ["", "## Ablation (issue 13): each part of VUF-MRAIC alone", "",
+              "MRAC only: the fuzzy adaptation off (g_d = g_k = 0: d stays where the contact search and the "
+              "stiffness floor put it). Variable universe only: Gamma = 0 (k_a = 1). Table 1: the paper's rule "
+              "base as printed instead of the default `mirrored`. Contact search, the stiffness floor and the "
+              "surface-rate damping are the same in every VUF-MRAIC variant.", "",
+              ablation_table(results),
+              "## Metrics (DESIGN §7; errors over t ≥ contact + 2 s, steady state = last 20 %)", "",
               metrics_table(results), "## Figures", ""]
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     path = out_dir / "report.md"

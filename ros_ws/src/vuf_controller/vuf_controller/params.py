@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Dict, Tuple
 
+from .mrac import spr_reason
 from .rulebase import available_rule_bases, load_rule_base
 from .vuf import SIGMA_IN_DEFAULT, SIGMA_OUT_DEFAULT
 
@@ -48,17 +49,24 @@ class ControllerParams:
                               "adapt (anti-windup before contact; default 0.05 N)")
     delta_x_limit: float = _p(0.5, 1e-4, 10.0, "m", "bound on |delta_x| (default 0.5 m)")
     # --- vuf_mraic: FC1 / FC2 -------------------------------------------------------------
-    mode: str = _p("offset", choices=VUF_MODES,
-                   description="offset: d = d0 + delta_d, k = k0 + delta_k (Eq. 30, default); "
-                               "integrate: dd/dt = g_d delta_d, dk/dt = g_k delta_k")
-    rule_base: str = _p("table1", choices=available_rule_bases(),
-                        description="FC2 rule base: a shipped name (table1 = Table 1, default; prose = "
-                                    "rules 1-4) or a path to a YAML file")
+    mode: str = _p("integrate", choices=VUF_MODES,
+                   description="how FC2's normalised outputs act (Eq. 30): integrate (default): relative "
+                               "rates in contact, dd/dt = g_d d delta_d, dk/dt = g_k k delta_k (the paper's "
+                               "'incremental values'); offset: d = d0 (1 + fc2_scale delta_d), "
+                               "k = k0 (1 + fc2_scale delta_k)")
+    rule_base: str = _p("mirrored", choices=available_rule_bases(),
+                        description="FC2 rule base: a shipped name (mirrored = Table 1 with its e < 0 half "
+                                    "mirrored, default, see rules/mirrored.yaml; table1 = Table 1 as printed; "
+                                    "prose = rules 1-4) or a path to a YAML file")
     grid_points: int = _p(1001, 11, 100001, "",
                           "output grid points of the fuzzy centroids (default 1001)")
-    fc1_gain_e: float = _p(1.0, 0.0, 1e4, "1/N", "FC1 input gain: x1 = gain * |e|, clipped to [0, 6] (default 1)")
-    fc1_gain_ec: float = _p(0.1, 0.0, 1e4, "s/N",
-                            "FC1 input gain: x2 = gain * |ec|, clipped to [0, 6] (default 0.1)")
+    f_ref_min: float = _p(0.5, 1e-3, 1e3, "N",
+                          "the fuzzy inputs are relative to f_ref = max(|f_r|, f_ref_min): e_n = e / f_ref, "
+                          "ec_n = fc2_gain_ec ec / f_ref (default 0.5 N)")
+    fc1_gain_e: float = _p(6.0, 0.0, 1e4, "", "FC1 input gain: x1 = gain * |e_n|, clipped to [0, 6] "
+                           "(default 6: |e| = f_r is B)")
+    fc1_gain_ec: float = _p(6.0, 0.0, 1e4, "",
+                            "FC1 input gain: x2 = gain * |ec_n|, clipped to [0, 6] (default 6)")
     fc1_sigma_in: float = _p(SIGMA_IN_DEFAULT, 0.05, 10.0, "",
                              "sigma of FC1's input Gaussians S, M, B at 0, 3, 6 (default 1.274: "
                              "neighbours cross at 0.5)")
@@ -66,16 +74,40 @@ class ControllerParams:
                               "sigma of FC1's output Gaussians at 0, 0.5, 1 (default 0.2123: cross at 0.5)")
     alpha_floor: float = _p(0.05, 1e-4, 1.0, "", "floor of alpha = max(alpha1, alpha2) (default 0.05)")
     omega: float = _p(0.01, 1e-6, 100.0, "",
-                      "omega of Eq. 24, beta_i = |e_i| / 5 + omega (default 0.01)")
-    beta2_source: str = _p("e", choices=BETA2_SOURCES,
-                           description="error feeding beta2 (delta_k's output scale): e (default; the paper "
-                                       "writes beta_i(e), 'based on the system error') or ec (in N/s: "
-                                       "drives k to hundreds of N/m at impact on stiff walls)")
-    fc2_gain_ec: float = _p(1.0, 0.0, 1e4, "s",
-                            "gain on ec before FC2 (universe [-5 alpha, 5 alpha] in N; default 1)")
-    g_d: float = _p(1.0, 0.0, 1e6, "1/s", "integrate mode: dd/dt = g_d * delta_d (default 1)")
-    g_k: float = _p(1.0, 0.0, 1e6, "1/s", "integrate mode: dk/dt = g_k * delta_k (default 1)")
-    d_min: float = _p(1.0, 1e-3, 1e5, "N*s/m", "lower bound of the adapted damping (> 0; default 1)")
+                      "omega of Eq. 24, beta_i = |x_i| / 5 + omega on FC2's inputs x_1 = 5 e_n, "
+                      "x_2 = 5 ec_n (default 0.01)")
+    beta2_source: str = _p("ec", choices=BETA2_SOURCES,
+                           description="input feeding beta2 (delta_k's output scale): ec (default, Eq. 24: "
+                                       "beta_i from the i-th input) or e")
+    fc2_gain_ec: float = _p(0.1, 0.0, 1e4, "s",
+                            "time scale lambda of the force rate: ec_n = lambda ec / f_ref, so a force that "
+                            "would close the error within lambda is a large ec (default 0.1 s)")
+    fc2_scale: float = _p(0.25, 0.0, 1.0, "",
+                          "offset mode: d = d0 (1 + fc2_scale delta_d), delta_d in [-3 beta, 3 beta] "
+                          "(default 0.25)")
+    g_d: float = _p(8.0, 0.0, 1e4, "1/s", "integrate mode: dd/dt = g_d d delta_d in contact (default 8)")
+    g_k: float = _p(8.0, 0.0, 1e4, "1/s", "integrate mode: dk/dt = g_k k delta_k in contact (default 8; "
+                    "k0 = 0 keeps k = 0)")
+    approach_damping: float = _p(250.0, 0.0, 1e5, "N*s/m",
+                                 "contact search: out of contact the damping is at least this, so the tool "
+                                 "approaches at u / d <= f_r / approach_damping (default 250: critically "
+                                 "damped first contact up to k_e = 7800 N/m with m = 2; 0 = off)")
+    approach_speed: float = _p(0.01, 0.0, 10.0, "m/s",
+                               "contact search: out of contact d >= |u| / approach_speed, so the tool never "
+                               "approaches faster than this (default 0.01 m/s; 0 = no cap)")
+    bandwidth_tau: float = _p(0.06, 0.0, 10.0, "s",
+                              "in contact d >= bandwidth_tau * k^, k^ the contact stiffness the loop sees "
+                              "(vuf.stiffness_seen): the force loop k^ / d stays below 1 / bandwidth_tau "
+                              "(default 0.06 s; 0 = off)")
+    surface_rate_tau: float = _p(0.5, 0.0, 100.0, "s",
+                                 "in contact the damping acts on delta_x' - v_e, v_e = delta_x' low-passed "
+                                 "over this (the surface's rate as the tool follows it; default 0.5 s; 0 = "
+                                 "off, Eq. 30 as printed)")
+    zeta_min: float = _p(1.0, 0.0, 10.0, "",
+                         "in contact d >= zeta_min * 2 sqrt(m k^): no less than this damping ratio of the "
+                         "impedance on the stiffness seen (default 1: critically damped; 0 = off)")
+    stiffness_tau: float = _p(0.05, 1e-3, 10.0, "s", "window of the stiffness estimate k^ (default 0.05 s)")
+    d_min: float = _p(5.0, 1e-3, 1e5, "N*s/m", "lower bound of the adapted damping (> 0; default 5)")
     d_max: float = _p(5000.0, 1e-3, 1e6, "N*s/m", "upper bound of the adapted damping (default 5000)")
     k_max: float = _p(5000.0, 0.0, 1e6, "N/m", "upper bound of the adapted stiffness (k >= 0; default 5000)")
     # --- vuf_mraic: MRAC (Eqs. 14-19) ---------------------------------------------------
@@ -84,9 +116,14 @@ class ControllerParams:
                            "default 2)")
     mrac_epsilon: float = _p(0.1, 1e-9, 1e4, "N^2", "eps of the normalised adaptation (default 0.1 N^2)")
     mrac_zeta: float = _p(1.0, 0.05, 10.0, "", "reference model damping ratio zeta (default 1)")
-    mrac_omega_m: float = _p(8.0, 0.01, 1e3, "rad/s", "reference model natural frequency (default 8)")
-    k_a_min: float = _p(-10.0, -1e3, 1e3, "", "lower bound of the MRAC gain k_a (default -10)")
-    k_a_max: float = _p(10.0, -1e3, 1e3, "", "upper bound of the MRAC gain k_a (default 10)")
+    mrac_omega_m: float = _p(4.0, 0.01, 1e3, "rad/s", "reference model natural frequency (default 4; "
+                             "with zeta, 2 zeta omega_m >= 2 for strict positive realness)")
+    k_a_min: float = _p(0.05, 1e-3, 1e3, "", "lower bound of the MRAC gain k_a (> 0: u = k_a f_r never "
+                        "pulls; default 0.05)")
+    k_a_max: float = _p(20.0, 1e-3, 1e3, "", "upper bound of the MRAC gain k_a (default 20)")
+    mrac_leak_tau: float = _p(0.2, 1e-3, 1e3, "s",
+                              "out of contact k_a relaxes toward 1 with this time constant, so a tool that "
+                              "lost contact comes back (default 0.2 s)")
     # --- stability guard (Section 3.3) ------------------------------------------------------
     guard_mode: str = _p("monitor", choices=GUARD_MODES,
                          description="off; monitor (count violations, default); enforce (project d, k)")
@@ -136,6 +173,12 @@ class ControllerParams:
             raise ValueError(f"d_min={self.d_min!r}: expected <= d_max={self.d_max!r}")
         if self.k_a_min > self.k_a_max:
             raise ValueError(f"k_a_min={self.k_a_min!r}: expected <= k_a_max={self.k_a_max!r}")
+        if not self.k_a_min <= 1.0 <= self.k_a_max:
+            raise ValueError(f"k_a_min={self.k_a_min!r}, k_a_max={self.k_a_max!r}: the interval must hold "
+                             f"k_a = 1 (the start and out-of-contact value)")
+        reason = spr_reason(self.mrac_zeta, self.mrac_omega_m)
+        if reason:
+            raise ValueError(f"mrac_zeta={self.mrac_zeta!r}, mrac_omega_m={self.mrac_omega_m!r}: {reason}")
         if self.rule_base not in available_rule_bases():
             try:
                 load_rule_base(self.rule_base)

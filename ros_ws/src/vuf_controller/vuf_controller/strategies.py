@@ -26,7 +26,7 @@ from .guard import guard_update
 from .impedance import derivative_update, impedance_update
 from .mrac import mrac_update
 from .params import ControllerParams
-from .vuf import U_INIT, fc1_for, fc2_for
+from .vuf import U_INIT, adapt_impedance, fc1_for, fc2_for, stiffness_seen, surface_rate
 
 _isfinite = math.isfinite
 
@@ -53,6 +53,9 @@ class ControllerState:
     s_started: bool = False
     touched: bool = False   # FTSMC: contact has been made (sigma integrates from then on)
     rejected: int = 0       # steps whose inputs were not finite (held)
+    s_ff: float = 0.0       # vuf_mraic: windowed means of f'^2 and delta_x'^2 (vuf.stiffness_seen)
+    s_xx: float = 0.0
+    v_e: float = 0.0        # vuf_mraic: the surface's normal rate as the tool follows it (low-passed delta_x')
 
 
 @dataclass(slots=True)
@@ -176,32 +179,37 @@ def _vuf_mraic(state, f, f_r, f_r_dot, f_dot, f_filt, ok, params, dt):
     e = f_r - f
     ec = f_r_dot - f_dot
     fc1, fc2 = _fuzzy(params.fc1_sigma_in, params.fc1_sigma_out, params.grid_points, params.rule_base)
-    ae = abs(e)
-    aec = abs(ec)
-    alpha = fc1.alpha(params.fc1_gain_e * ae, params.fc1_gain_ec * aec, params.alpha_floor)
+    # relative inputs: one set of gains for any f_r (see vuf.normalised_inputs)
+    f_ref = abs(f_r) if abs(f_r) > params.f_ref_min else params.f_ref_min
+    e_n = e / f_ref
+    ec_n = params.fc2_gain_ec * ec / f_ref
+    alpha = fc1.alpha(params.fc1_gain_e * abs(e_n), params.fc1_gain_ec * abs(ec_n), params.alpha_floor)
     omega = params.omega
-    beta1 = ae / U_INIT + omega                                   # Eq. 24
-    beta2 = (aec if params.beta2_source == "ec" else ae) / U_INIT + omega
-    delta_d, delta_k = fc2(e, params.fc2_gain_ec * ec, alpha, beta1, beta2)
-    if params.mode == "offset":
-        d = params.d + delta_d
-        k = params.k + delta_k
-    else:
-        d = state.d + dt * params.g_d * delta_d
-        k = state.k + dt * params.g_k * delta_k
-    d_min, d_max, k_max = params.d_min, params.d_max, params.k_max
-    d = d_min if d < d_min else (d_max if d > d_max else d)
-    k = 0.0 if k < 0.0 else (k_max if k > k_max else k)
+    beta1 = abs(e_n) + omega                                     # Eq. 24 on x_1 = U e_n
+    beta2 = (abs(ec_n) if params.beta2_source == "ec" else abs(e_n)) + omega
+    delta_d, delta_k = fc2(U_INIT * e_n, U_INIT * ec_n, alpha, beta1, beta2)
+    contact = f > params.contact_force
+    s_ff, s_xx, k_seen = stiffness_seen(state.s_ff, state.s_xx, f_dot, state.delta_xd, contact, params, dt)
+    d, k = adapt_impedance(state.d, state.k, delta_d, delta_k, contact, state.k_a * f_r, params, dt)
+    d_floor = params.bandwidth_tau * k_seen
+    d_crit = params.zeta_min * 2.0 * math.sqrt(params.m * k_seen)
+    if d_crit > d_floor:
+        d_floor = d_crit
+    if d < d_floor:
+        d = d_floor if d_floor < params.d_max else params.d_max
     d, k, violated, _ = guard_update(state.d, state.k, d, k, params.guard_mode, params.m, params.guard_psi,
-                                     dt, d_min, d_max, k_max)
+                                     dt, params.d_min, params.d_max, params.k_max)
     violations = state.guard_violations + violated
-    y_m, y_m_dot, k_a, u, _ = mrac_update(state.y_m, state.y_m_dot, state.k_a, f, f_dot, f_r,
-                                          f > params.contact_force, params.mrac_gamma, params.mrac_epsilon,
-                                          params.mrac_zeta, params.mrac_omega_m, params.k_a_min,
-                                          params.k_a_max, dt)
-    x, v = impedance_update(state.delta_x, state.delta_xd, u, f, params.m, d, k, dt, params.delta_x_limit)
+    y_m, y_m_dot, k_a, u, _ = mrac_update(state.y_m, state.y_m_dot, state.k_a, f, f_dot, f_r, contact,
+                                          params.mrac_gamma, params.mrac_epsilon, params.mrac_zeta,
+                                          params.mrac_omega_m, params.k_a_min, params.k_a_max,
+                                          params.mrac_leak_tau, dt)
+    v_e = surface_rate(state.v_e, state.delta_xd, contact, params.surface_rate_tau, dt)
+    # damping on the velocity relative to the surface's: d (delta_x' - v_e) (see vuf.surface_rate)
+    x, v = impedance_update(state.delta_x, state.delta_xd, u + d * v_e, f, params.m, d, k, dt,
+                            params.delta_x_limit)
     new = ControllerState("vuf_mraic", x, v, f, f_filt, True, y_m, y_m_dot, k_a, d, k, violations,
-                          0.0, 0.0, 0.0, False, False, state.rejected + (not ok))
+                          0.0, 0.0, 0.0, False, False, state.rejected + (not ok), s_ff, s_xx, v_e)
     out = ControllerOutput(x, v, d, k, delta_d, delta_k, alpha, beta1, beta2, k_a, y_m, e, ec, violations,
                            violated, f, f_r, f_dot, u, 0.0, 0.0, ok, False, "vuf_mraic")
     return new, out

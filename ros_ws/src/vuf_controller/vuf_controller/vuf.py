@@ -57,6 +57,82 @@ def fc2_system(rule_base: RuleBase, grid_points: int = DEFAULT_GRID_POINTS) -> M
     return MamdaniSystem(inputs, outputs, rule_base.mamdani_rules(), grid_points)
 
 
+def adapt_impedance(d: float, k: float, delta_d: float, delta_k: float, contact: bool, u: float, params,
+                    dt: float) -> Tuple[float, float]:
+    """Eq. 30's d(t), k(t) from FC2's normalised outputs (delta_d, delta_k in [-3 beta, 3 beta]).
+
+    The paper's V_init = [-3, 3] is a normalised universe; its physical meaning is ours:
+
+    * ``integrate`` (default): in contact, d' = g_d d delta_d and k' = g_k k delta_k (the paper's
+      "incremental values" read as relative rates), exact over dt: d <- d exp(g_d delta_d dt).
+      Relative, because the damping a surface needs scales with its unknown stiffness (critical
+      damping of m s^2 + d s + k_e is 2 sqrt(m k_e): 28 N*s/m at 100 N/m, 283 at 10^4), so the
+      adaptation must cover decades at one rate.  Out of contact nothing adapts.  k0 = 0 keeps
+      k = 0 (stiffness only rescales a stiffness the user chose).
+    * ``offset``: d = d0 (1 + fc2_scale delta_d), k = k0 (1 + fc2_scale delta_k) (Eq. 30 read literally).
+
+    Contact search (both modes): out of contact d >= max(approach_damping, |u| / approach_speed),
+    so the tool approaches at u / d <= min(u / approach_damping, approach_speed) and first touches
+    a surface of unknown stiffness slowly; from contact on, the rules take d where the surface
+    needs it.  Bounds: d_min <= d <= d_max, 0 <= k <= k_max.
+    """
+    if params.mode == "offset":
+        d = params.d * (1.0 + params.fc2_scale * delta_d)
+        k = params.k * (1.0 + params.fc2_scale * delta_k)
+    elif contact:
+        d = d * math.exp(dt * params.g_d * delta_d)
+        k = k * math.exp(dt * params.g_k * delta_k)
+    if not contact:
+        d_search = params.approach_damping
+        if params.approach_speed > 0.0 and abs(u) > d_search * params.approach_speed:
+            d_search = abs(u) / params.approach_speed
+        if d < d_search:
+            d = d_search
+    d_min, d_max, k_max = params.d_min, params.d_max, params.k_max
+    d = d_min if d < d_min else (d_max if d > d_max else d)
+    k = 0.0 if k < 0.0 else (k_max if k > k_max else k)
+    return d, k
+
+
+def stiffness_seen(s_ff: float, s_xx: float, f_dot: float, x_rate: float, contact: bool, params,
+                   dt: float) -> Tuple[float, float, float]:
+    """The contact stiffness the force loop sees, k^ = sqrt(<f'^2> / <x'^2>) over a window of
+    `stiffness_tau` (exponential), from the force rate f' and the commanded offset rate x'.
+
+    Returns (s_ff, s_xx, k^).  Why: the force loop's speed is k_e / d (f' = (k_e / d)(u - f) on a
+    resting surface) and above a few tens of rad/s the inner loop's lag makes it ring; the
+    surface's stiffness is unknown, so the controller measures the gain it acts through.  A
+    ratio of magnitudes, not a correlation: when the loop rings, f' and x' are near quadrature
+    (the arm lags its command by ~90 degrees there) and <f' x'> vanishes.  Only samples in contact
+    with |x'| > 0.2 mm/s carry information (else the sums are held).  A tool following a moving
+    surface (x' = x_e', f' ~ 0) reads k^ low, never high, so the floor d >= bandwidth_tau k^ that
+    this feeds is then loose, and it returns as soon as the loop rings.
+    """
+    if contact and x_rate * x_rate > 4e-8:
+        a = math.exp(-dt / params.stiffness_tau)
+        s_ff = a * s_ff + (1.0 - a) * f_dot * f_dot
+        s_xx = a * s_xx + (1.0 - a) * x_rate * x_rate
+    k_seen = math.sqrt(s_ff / s_xx) if s_xx > 0.0 else 0.0
+    return s_ff, s_xx, k_seen
+
+
+def surface_rate(v_e: float, x_rate: float, contact: bool, tau: float, dt: float) -> float:
+    """The surface's normal velocity as the tool follows it: delta_x' low-passed over `tau`
+    in contact, 0 out of contact (tau = 0: off, always 0).
+
+    Why: Eq. 30 damps the tool's own velocity, so on a surface moving at x_e' the steady force
+    is u - d x_e' and an adaptive law must fight d x_e' through u; with d raised for a stiff
+    surface that can need u < 0 (incline coming at 5.1 mm/s, d = 400: 2 N above f_r with u = 0).
+    Damping the velocity relative to the surface's, d (delta_x' - v_e), removes that term for
+    any constant surface rate, while transients (faster than tau) are damped as before.  The
+    contact loop (m s^2 + d s tau s / (1 + tau s) + k_e) stays stable for any d, tau > 0 (Routh:
+    (m + d tau) k_e tau > m tau k_e).
+    """
+    if tau <= 0.0 or not contact:
+        return 0.0
+    return v_e + (1.0 - math.exp(-dt / tau)) * (x_rate - v_e)
+
+
 class Fc1:
     """alpha = max(phi(x1), phi(x2), floor), phi tabulated from `fc1_system`."""
 
@@ -219,4 +295,4 @@ def fc2_for(rule_base: str, grid_points: int) -> Fc2:
     return Fc2(load_rule_base(rule_base), grid_points)
 
 
-__all__ = ["LABELS", "Fc1", "Fc2", "beta", "fc1_system", "fc2_system", "fc1_for", "fc2_for", "centroid_for"]
+__all__ = ["LABELS", "adapt_impedance", "Fc1", "Fc2", "beta", "fc1_system", "fc2_system", "fc1_for", "fc2_for", "centroid_for"]

@@ -2,6 +2,8 @@
 
 The caller adds scenario, strategy, backend, dt, duration_s, wall_time_s and real_time_factor;
 this module computes ``contact_time_s`` and the ``force`` block from the force trace f(t)
+(with, beyond DESIGN §7's keys, ``peak_force_N``, ``out_of_contact_samples`` after first contact and
+``contact_dip_N``, the smooth-contact measure)
 (/ft_sensor/wrench force.x) and the desired force f_r. Undefined values (no contact, an empty
 window) are None (JSON null), never NaN.
 """
@@ -74,6 +76,15 @@ def settling_time(t: np.ndarray, error: np.ndarray, band: np.ndarray, t_contact:
     return float(t[last + 1] - t_contact)
 
 
+def contact_dip(f: np.ndarray, ref: np.ndarray) -> float:
+    """Largest fall of the force below its own running maximum between first touch (f[0]) and
+    the first sample at f_r: 0 for a force that rises monotonically to f_r (DESIGN §10's smooth
+    contact); up to the end when f_r is never reached."""
+    reached = np.flatnonzero(f >= ref)
+    rise = f[: reached[0] + 1] if reached.size else f
+    return float(np.max(np.maximum.accumulate(rise) - rise)) if rise.size else 0.0
+
+
 def _none_if_empty(values: np.ndarray, reduce) -> Optional[float]:
     return float(reduce(values)) if values.size else None
 
@@ -96,10 +107,14 @@ def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
     force["steady_state_error_N"] = float(np.mean(error[last]))
     force["final_force_N"] = float(np.mean(f[last]))
     force["overshoot_N"] = max(0.0, float(np.max(f - ref)))
+    force["peak_force_N"] = float(np.max(f))
     t_contact = contact_time(t, f)
     result["contact_time_s"] = t_contact
     if t_contact is None:
         return result
+    first = int(np.flatnonzero(f > 0.0)[0])
+    force["out_of_contact_samples"] = int(np.sum(f[first:] <= 0.0))
+    force["contact_dip_N"] = contact_dip(f[first:], ref[first:])
     window = error[t >= t_contact + params.error_window_delay_s]
     force["rms_error_N"] = _none_if_empty(window, lambda e: np.sqrt(np.mean(e * e)))
     force["max_abs_error_N"] = _none_if_empty(window, lambda e: np.max(np.abs(e)))

@@ -71,18 +71,34 @@ def paper_figures(results: Results, out: Path) -> List[Path]:
     sine = [(f"sine/constant_d{d}", f"d={d}") for d in (40, 100, 350)]
     paths.append(_three(results, "sine", sine[:1], "trajectory", 16, out))
     paths.append(_three(results, "sine", sine, "force", 17, out))
-    s = _series(results, "sine/vuf_mraic")
-    fig = _figure(rows=2, height=2.6)
-    ax_d, ax_k = fig.subplots(2, 1, sharex=True)
-    ax_d.plot(s["state_t"], s["d"], color="tab:green", linewidth=1.1)
-    ax_d.set_ylabel("damping d [N·s/m]")
-    ax_d.set_title("(a) adaptive damping d(t)")
-    ax_k.plot(s["state_t"], s["k"], color="tab:purple", linewidth=1.1)
-    ax_k.set_ylabel("stiffness k [N/m]")
-    ax_k.set_title("(b) adaptive stiffness k(t)")
-    ax_k.set_xlabel("time t [s]")
-    for ax in (ax_d, ax_k):
-        ax.grid(True, alpha=0.3)
-    fig.suptitle("Fig. 18: VUF-MRAIC impedance parameters on the sine surface")
-    paths.append(save_png(fig, out / "fig18_sine_impedance.png"))
+    paths.append(_fig18(results, out))
     return paths
+
+
+#: Fig. 18's variants (issue 13's ablation); those a result set lacks are left out
+FIG18_VARIANTS = (("vuf_mraic", "VUF-MRAIC", "tab:green"), ("table1", "VUF-MRAIC, Table 1", "tab:olive"),
+                  ("mrac_only", "MRAC only", "tab:blue"), ("vuf_only", "variable universe only", "tab:red"))
+
+
+def _fig18(results: Results, out: Path) -> Path:
+    """d(t) and k(t) on the sine (the paper's Fig. 18), and d(t) on plane and incline, for
+    VUF-MRAIC and each ablation variant."""
+    fig = _figure(rows=4, height=2.3)
+    axes = fig.subplots(4, 1, sharex=True)
+    panels = (("sine", "d", "(a) damping d(t), sine"), ("sine", "k", "(b) stiffness k(t), sine"),
+              ("plane", "d", "(c) damping d(t), plane"), ("incline", "d", "(d) damping d(t), incline"))
+    for ax, (surface, what, title) in zip(axes, panels):
+        for key, label, colour in FIG18_VARIANTS:
+            if f"{surface}/{key}" not in results:
+                continue
+            s = _series(results, f"{surface}/{key}")
+            ax.plot(s["state_t"], s[what], color=colour, linewidth=1.0, label=label)
+        ax.set_ylabel("d [N·s/m]" if what == "d" else "k [N/m]")
+        if what == "d":
+            ax.set_yscale("log")
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=7, ncol=2)
+    axes[-1].set_xlabel("time t [s]")
+    fig.suptitle("Fig. 18: impedance parameters, VUF-MRAIC and its ablation")
+    return save_png(fig, out / "fig18_sine_impedance.png")

@@ -1,0 +1,55 @@
+"""The core backend's three stages stepped without a bag: force traces of a scenario for the
+controller tests (the same objects `vuf_bringup.core_backend.run_core` steps, in its order)."""
+from __future__ import annotations
+
+import dataclasses
+from typing import Dict, Optional, Sequence, Tuple
+
+import numpy as np
+
+from vuf_arm_sim.simulation import ArmSimulation, SimParams
+from vuf_bringup import scenario as scenarios
+from vuf_bringup.orchestrator import initial_positions
+from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
+from vuf_controller.outer_loop import ImpedanceStage
+
+SERIES = ("d", "k", "k_a", "u", "delta_x", "delta_d", "f_r", "fault")
+
+
+def run(name: str, overrides: Sequence[str] = (), strategy: Optional[str] = None, duration: Optional[float] = None,
+        f_r_step: Optional[Tuple[float, float]] = None) -> Dict[str, np.ndarray]:
+    """Traces t, f (true contact force), f_meas and SERIES; `f_r_step` = (t, new f_r) changes the
+    controller's f_r mid-run as `vuf param set` would."""
+    s = scenarios.load(name, list(overrides), strategy=strategy, duration=duration)
+    run_params = s.run
+    sim = ArmSimulation(s.plant_params(), SimParams(dt=run_params.dt, duration=run_params.duration,
+                                                    initial_positions=tuple(initial_positions(s))))
+    stage = ImpedanceStage(s.controller)
+    inner = InnerLoop(sim.plant.dynamics)
+    inner_params = InnerLoopParams(s.reference_params(), s.pid, s.ik)
+    inner_state = InnerLoopState()
+    n = s.steps
+    out = {key: np.zeros(n) for key in ("t", "f", "f_meas") + SERIES}
+    i = 0
+    while not sim.finished:
+        t = sim.t_ns * 1e-9
+        if f_r_step is not None and t >= f_r_step[0] and stage.params.f_r != f_r_step[1]:
+            stage.params = dataclasses.replace(stage.params, f_r=f_r_step[1])
+        w = sim.output.wrench
+        values = stage.step(t, float(w[0]), run_params.dt, w.tolist())
+        inner_state, io = inner.step(inner_state, InnerLoopInputs(t, sim.output.q, sim.output.qd, values["delta_x"]),
+                                     inner_params, run_params.dt)
+        out["t"][i], out["f"][i], out["f_meas"][i] = t, sim.output.f, w[0]
+        for key in SERIES:
+            out[key][i] = values[key]
+        sim.advance(np.asarray(io.tau))
+        i += 1
+    return out
+
+
+def after_first_contact(trace: Dict[str, np.ndarray]) -> int:
+    """Index of the first sample in contact (ValueError if the tool never touched)."""
+    touching = np.flatnonzero(trace["f"] > 0.0)
+    if touching.size == 0:
+        raise ValueError("the tool never touched the surface")
+    return int(touching[0])
