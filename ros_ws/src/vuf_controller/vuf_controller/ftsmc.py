@@ -3,15 +3,29 @@
 The paper compares against its reference [15] without printing the law; this is the standard
 structure DESIGN §5 prescribes, not the original:
 
-    e = f_r - f,   sigma = integral of e dt          (from the first contact on; |sigma| bounded)
+    e = f_r - f,   sigma = integral of e dt   (anti-windup below; |sigma| <= sigma_max)
     s = sigma + (1 / beta_s) |e|^(p/q) sign(e),      p/q = 5/3   (nonsingular terminal surface)
     reaching law  s' = -k1 s - K_sw sat(s / phi)
     =>  e'* = -(q beta_s / p) |e|^(1 - p/q) (e + k1 s + K_sw sat(s / phi))
     command  x_c' = x_e'^ + (f_r' - e'*) / k_e^        (rough estimates k_e^, x_e'^, not the true ones)
 
 since f = k_e (x - x_e) gives e' = f_r' - k_e (x' - x_e').  |e|^(1 - p/q) = |e|^(-2/3) is
-singular at e = 0; it is held at e_eps^(-2/3) for |e| < e_eps (our choice).  x_c' is bounded by
-v_max and integrated into delta_x (commanded x = x_r + delta_x; x_r has no x motion here).
+singular at e = 0; it is held at e_eps^(-2/3) for |e| < e_eps (our choice).  |x_c'| <= v_max
+in contact, <= min(v_max, v_approach) out of contact (f <= contact_force), and x_c' is
+integrated into delta_x (commanded x = x_r + delta_x; x_r has no x motion here).
+
+Anti-windup on sigma (our choices, DESIGN §5 asks for one "before and at contact"):
+
+* before contact and after a loss of contact sigma = 0: nothing integrates free air;
+* after a touch, sigma = 0 until |e| <= int_band |f_r| for the first time, then it integrates
+  (conditional integration).  Why: with k_e^ != k_e the plant realises r e'* with
+  r = k_e / k_e^, so on the rise s' = (1 - r) e - r k1 s; for r < 1 (k_e^ too high) an
+  integrating sigma stores a positive s during the rise that only a negative e (an overshoot)
+  can discharge: 33-37 % on the paper's surfaces with sigma integrating from the touch.  With
+  sigma = 0 the rise follows (for |e| >= e_eps, K_sw held)
+      e' = -r (q beta_s / p) (sign(e) |e|^(1/3) + k1 e / beta_s + |e|^(-2/3) K_sw sat(s / phi)),
+  whose sign is that of -e for any r > 0: monotone but for the arm's lag and the sampling;
+* while |x_c'| is saturated in the direction that e pushes it, sigma does not integrate.
 
 K_sw in [0, K_max] adapts through a small Mamdani system on x1 = |s| / s_scale in [0, 1]
 (S, M, B) and x2 = s s' / sdot_scale in [-1, 1] (N, Z, P) with output rate in [-1, 1]:
@@ -106,36 +120,46 @@ def ftsmc_update(sigma: float, k_sw: float, s_prev: float, started: bool, touche
                  f: float, f_r: float, f_r_dot: float, params, dt: float) -> Tuple[float, ...]:
     """Kernel: returns (sigma, k_sw, s, delta_x, delta_xd, e, edot_star, touched).
 
-    sigma starts integrating at the first contact (f > contact_force) and keeps integrating
-    if contact is lost (so a receding surface is chased), never before: no free-air windup.
+    `touched` means "sigma integrates": set when, in contact (f > contact_force), |e| first
+    comes within ftsmc_int_band * |f_r| of zero; cleared when contact is lost.  Until then sigma
+    is 0 and K_sw is held (nothing integrates the approach and the rise), and out of contact the
+    command is capped at the approach speed.  While the command is saturated in the error's
+    direction sigma does not integrate (conditional integration).
     """
     e = f_r - f
-    touched = touched or f > params.contact_force
-    if touched:
-        lim = params.ftsmc_sigma_max
-        sigma += e * dt
-        sigma = -lim if sigma < -lim else (lim if sigma > lim else sigma)
     ae = abs(e)
     beta = params.ftsmc_beta
+    in_contact = f > params.contact_force
+    integrating = in_contact and (touched or ae <= params.ftsmc_int_band * abs(f_r))
+    if integrating:
+        sigma += e * dt
+    else:
+        sigma = 0.0
+    lim = params.ftsmc_sigma_max
+    sigma = -lim if sigma < -lim else (lim if sigma > lim else sigma)
     s = sigma + math.copysign(ae ** P_OVER_Q, e) / beta
-    s_dot = (s - s_prev) / dt if started else 0.0
-    k_max = params.ftsmc_k_max
-    k_sw += dt * params.ftsmc_k_rate * k_max * k_sw_rate()(abs(s) / params.ftsmc_s_scale,
-                                                           s * s_dot / params.ftsmc_sdot_scale)
-    k_sw = 0.0 if k_sw < 0.0 else (k_max if k_sw > k_max else k_sw)
+    if integrating:
+        s_dot = (s - s_prev) / dt if (started and touched) else 0.0
+        k_max = params.ftsmc_k_max
+        k_sw += dt * params.ftsmc_k_rate * k_max * k_sw_rate()(abs(s) / params.ftsmc_s_scale,
+                                                               s * s_dot / params.ftsmc_sdot_scale)
+        k_sw = 0.0 if k_sw < 0.0 else (k_max if k_sw > k_max else k_sw)
     eps = params.ftsmc_e_eps
     gain = (ae if ae > eps else eps) ** (1.0 - P_OVER_Q)
     ratio = s / params.ftsmc_phi
     sat = -1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio)
     edot_star = -(beta / P_OVER_Q) * gain * (e + params.ftsmc_k1 * s + k_sw * sat)
     v = params.ftsmc_xe_dot_hat + (f_r_dot - edot_star) / params.ftsmc_k_e_hat
-    v_max = params.ftsmc_v_max
-    v = -v_max if v < -v_max else (v_max if v > v_max else v)
+    v_max = params.ftsmc_v_max if in_contact else min(params.ftsmc_v_max, params.ftsmc_v_approach)
+    if v > v_max or v < -v_max:
+        v = math.copysign(v_max, v)
+        if integrating and (v > 0.0) == (e > 0.0):
+            sigma -= e * dt                 # conditional integration: no windup while saturated
     x = delta_x + dt * v
     limit = params.delta_x_limit
     if x > limit or x < -limit:
         x, v = math.copysign(limit, x), 0.0
-    return sigma, k_sw, s, x, v, e, edot_star, touched
+    return sigma, k_sw, s, x, v, e, edot_star, integrating
 
 
 def step(state: FtsmcState, inputs: FtsmcInputs, params, dt: float) -> Tuple[FtsmcState, FtsmcOutput]:

@@ -107,6 +107,12 @@ class ControllerParams:
     ftsmc_k_e_hat: float = _p(640.0, 1.0, 1e7, "N/m", "rough environment stiffness estimate (default 640)")
     ftsmc_xe_dot_hat: float = _p(0.0, -10.0, 10.0, "m/s", "rough surface velocity estimate (default 0)")
     ftsmc_v_max: float = _p(0.2, 1e-4, 10.0, "m/s", "bound on the commanded offset rate (default 0.2)")
+    ftsmc_v_approach: float = _p(0.01, 1e-4, 10.0, "m/s",
+                                 "bound on the commanded offset rate out of contact: the approach speed "
+                                 "(default 0.01 m/s; sets the impact, k_e * v, on a stiff surface)")
+    ftsmc_int_band: float = _p(0.1, 0.0, 1.0, "",
+                               "sigma starts integrating, after a touch, once |e| <= this fraction of "
+                               "|f_r| (anti-windup through the rise; default 0.1)")
     ftsmc_sigma_max: float = _p(50.0, 1e-3, 1e6, "N*s", "bound on sigma = integral of e (default 50)")
 
     def validate(self) -> "ControllerParams":
