@@ -10,10 +10,24 @@ Per step, with the previous applied (D0, K0) and the proposed (D, K), (2) is che
 (K - K0)/dt + psi (D - D0)/dt - 2 psi K <= 0, i.e. (1 - 2 psi dt) K + psi D <= K0 + psi D0.
 
 Both modes count the steps whose proposed (D, K) breaks (1) or (2) and flag them (`active`).
-`monitor` applies the proposal unchanged; `enforce` projects it onto the feasible set: first
-D >= max(psi m, d_min), then onto the half-plane (2), then back onto the bounds (D first,
-K >= 0).  Only when the previous values already broke (1) (e.g. m or d changed at run time)
-can the projection fail; `feasible` says whether the applied values satisfy (1) and (2).
+`monitor` applies the proposal unchanged.  `enforce` rate-limits the step (`rate_limit`): D is
+first raised to max(psi m, d_min) if the proposal is below it (1); then, writing the step as
+contributions c_K = (1 - 2 psi dt)(K - K0) and c_D = psi (D - D0) against the budget
+b = 2 psi dt K0 (so (2) reads c_K + c_D <= b), the contributions that lower the left side
+(decreases of D, of K) are applied in full and the ones that raise it are scaled by one common
+lambda in [0, 1) so that (2) holds with equality.  So every step moves D and K from (D0, K0)
+toward the proposal, never away from it (no sign of change is flipped, unlike the nearest
+point, which can trade an increase of K for a decrease of D that nobody proposed), and a
+proposal that is feasible is applied unchanged.  Only when the previous values already broke
+(1) (e.g. m or d changed at run time) or K0 < 0 can this fail: then the nearest feasible point
+(`project`) is used, and `feasible` says whether the applied values satisfy (1) and (2).
+
+What (2) allows (a property of the conditions, not of this guard): the budget is 2 psi K0 dt
+per step, so with K = 0 (the paper's plane and incline, k0 = 0) D may never increase, only
+decrease, and K may rise only by what a decrease of D pays (psi dD).  Under enforce D then
+follows every decrease of the proposal and no increase: D(t) is the running minimum of the
+proposals unless K > 0 gives a budget.  With K > 0 (the sine, k0 = 40) D may rise by up to
+2 psi K per second (80 N s/m per s at psi = 1).
 """
 from __future__ import annotations
 
@@ -65,6 +79,29 @@ def project(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt: 
     return d, min(k, k_max)
 
 
+def rate_limit(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt: float,
+               d_min: float, d_max: float, k_max: float) -> Tuple[float, float]:
+    """(d, k) for the step from (d0, k0): the proposal, its increases scaled back to meet (2)."""
+    d_lo = max(psi * m, d_min)
+    d = min(max(d, d_lo), d_max)
+    k = min(max(k, 0.0), k_max)
+    a = 1.0 - 2.0 * psi * dt
+    c_k = a * (k - k0)
+    c_d = psi * (d - d0)
+    budget = 2.0 * psi * dt * k0
+    if c_k + c_d <= budget:
+        return d, k
+    rising = (c_k if c_k > 0.0 else 0.0) + (c_d if c_d > 0.0 else 0.0)
+    falling = (c_k if c_k < 0.0 else 0.0) + (c_d if c_d < 0.0 else 0.0)
+    lam = (budget - falling) / rising
+    lam = 0.0 if lam < 0.0 else lam
+    if c_k > 0.0:
+        k = k0 + lam * (k - k0)
+    if c_d > 0.0:
+        d = d0 + lam * (d - d0)
+    return d, k
+
+
 def guard_update(d0: float, k0: float, d: float, k: float, mode: str, m: float, psi: float,
                  dt: float, d_min: float, d_max: float, k_max: float) -> Tuple[float, float, bool, bool]:
     """Kernel of `step`: (d, k, violated, feasible)."""
@@ -77,6 +114,9 @@ def guard_update(d0: float, k0: float, d: float, k: float, mode: str, m: float, 
         return d, k, False, True
     if mode == "monitor":
         return d, k, True, False
+    dp, kp = rate_limit(d0, k0, d, k, m, psi, dt, d_min, d_max, k_max)
+    if satisfied(d0, k0, dp, kp, m, psi, dt):
+        return dp, kp, True, True
     dp, kp = project(d0, k0, d, k, m, psi, dt, d_min, d_max, k_max)
     return dp, kp, True, satisfied(d0, k0, dp, kp, m, psi, dt)
 

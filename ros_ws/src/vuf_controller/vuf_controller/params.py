@@ -89,7 +89,9 @@ class ControllerParams:
     k_a_max: float = _p(10.0, -1e3, 1e3, "", "upper bound of the MRAC gain k_a (default 10)")
     # --- stability guard (Section 3.3) ------------------------------------------------------
     guard_mode: str = _p("monitor", choices=GUARD_MODES,
-                         description="off; monitor (count violations, default); enforce (project d, k)")
+                         description="off; monitor (count violations, default); enforce (rate-limit each "
+                                     "step of d, k so that both conditions hold: decreases pass, increases "
+                                     "are scaled back to the 2 psi K budget)")
     guard_psi: float = _p(1.0, 1e-6, 1e4, "1/s",
                           "psi of D >= psi m and dK/dt + psi dD/dt - 2 psi K <= 0 (default 1)")
     # --- ftsmc (reconstruction of the paper's reference [15]) ---------------------------
