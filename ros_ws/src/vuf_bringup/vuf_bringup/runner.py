@@ -15,6 +15,7 @@ from typing import Any, Callable, Dict, Optional
 import yaml
 
 from .analysis.figures import run_figures
+from .analysis.guard_metrics import guard_metrics
 from .analysis.metrics import compute_metrics
 from .bag.reader import load_series
 from .scenario import Scenario
@@ -96,7 +97,16 @@ def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_t
     return {"scenario": scenario.name, "strategy": scenario.controller.strategy, "backend": backend,
             "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
             "real_time_factor": round(scenario.run.duration / wall_time_s, 3) if wall_time_s > 0 else None,
-            **computed}
+            **computed, "guard": guard_metrics(series, scenario.controller)}
+
+
+def guard_line(g: Optional[Dict[str, Any]]) -> str:
+    if not g:
+        return "n/a"
+    applied = "" if g["applied_violations"] is None else f", {g['applied_violations']} applied"
+    if g["mode"] == "off":
+        return f"off (fixed d, k){applied}"
+    return f"{g['mode']}: {g['violations']} of {g['steps']} steps proposed a violation{applied}"
 
 
 def summary(outcome: RunOutcome) -> str:
@@ -113,6 +123,7 @@ def summary(outcome: RunOutcome) -> str:
              f"  max |error| (t>c+2s)  {num(f['max_abs_error_N'], ' N')}",
              f"  overshoot             {num(f['overshoot_N'], ' N')}",
              f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}', 'never')}",
+             f"  guard (Sec. 3.3)      {guard_line(m.get('guard'))}",
              f"  recorder {'lost ' + str(m['recorder_lost']) if m.get('recorder_lost') else 'lost nothing'}",
              f"  bag      {outcome.bag_dir}",
              f"  metrics  {outcome.out_dir / 'metrics.json'}",
