@@ -106,9 +106,12 @@ class ControllerParams:
     ftsmc_sdot_scale: float = _p(5.0, 1e-6, 1e6, "N^2*s", "s * ds/dt that counts as 'large' (default 5)")
     ftsmc_e_eps: float = _p(0.2, 1e-6, 100.0, "N",
                             "|e| below which |e|^(1 - p/q) is held at eps^(1 - p/q) (default 0.2 N)")
-    ftsmc_k_e_hat: float = _p(640.0, 1.0, 1e7, "N/m", "rough environment stiffness estimate (default 640)")
+    ftsmc_k_e_hat: float = _p(640.0, 1.0, 1e7, "N/m",
+                              "rough environment stiffness estimate (default 640); the loop gain scales with "
+                              "k_e / k_e_hat: on the arm it settles at 5x, limit-cycles at 10x (0.35 N rms) "
+                              "and 15.6x (0.9 N rms, k_e = 10000 at the default), and rises slowly below 0.3x")
     ftsmc_xe_dot_hat: float = _p(0.0, -10.0, 10.0, "m/s", "rough surface velocity estimate (default 0)")
-    ftsmc_v_max: float = _p(0.2, 1e-4, 10.0, "m/s", "bound on the commanded offset rate (default 0.2)")
+    ftsmc_v_max: float = _p(0.2, 1e-4, 10.0, "m/s", "bound on the commanded offset rate in contact (default 0.2)")
     ftsmc_v_approach: float = _p(0.01, 1e-4, 10.0, "m/s",
                                  "bound on the commanded offset rate out of contact: the approach speed "
                                  "(default 0.01 m/s; sets the impact, k_e * v, on a stiff surface)")
