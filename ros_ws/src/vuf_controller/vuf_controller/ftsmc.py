@@ -95,7 +95,7 @@ class FtsmcState:
     k_sw: float = 0.0
     s_prev: float = 0.0
     started: bool = False
-    touched: bool = False
+    touched: bool = False   # sigma integrates (in contact, |e| has come within int_band |f_r|)
     delta_x: float = 0.0
 
 
