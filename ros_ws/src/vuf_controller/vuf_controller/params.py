@@ -126,7 +126,9 @@ class ControllerParams:
                               "lost contact comes back (default 0.2 s)")
     # --- stability guard (Section 3.3) ------------------------------------------------------
     guard_mode: str = _p("monitor", choices=GUARD_MODES,
-                         description="off; monitor (count violations, default); enforce (project d, k)")
+                         description="off; monitor (count violations, default); enforce (rate-limit each "
+                                     "step of d, k so that both conditions hold: decreases pass, increases "
+                                     "are scaled back to the 2 psi K budget)")
     guard_psi: float = _p(1.0, 1e-6, 1e4, "1/s",
                           "psi of D >= psi m and dK/dt + psi dD/dt - 2 psi K <= 0 (default 1)")
     # --- ftsmc (reconstruction of the paper's reference [15]) ---------------------------
@@ -141,9 +143,18 @@ class ControllerParams:
     ftsmc_sdot_scale: float = _p(5.0, 1e-6, 1e6, "N^2*s", "s * ds/dt that counts as 'large' (default 5)")
     ftsmc_e_eps: float = _p(0.2, 1e-6, 100.0, "N",
                             "|e| below which |e|^(1 - p/q) is held at eps^(1 - p/q) (default 0.2 N)")
-    ftsmc_k_e_hat: float = _p(640.0, 1.0, 1e7, "N/m", "rough environment stiffness estimate (default 640)")
+    ftsmc_k_e_hat: float = _p(640.0, 1.0, 1e7, "N/m",
+                              "rough environment stiffness estimate (default 640); the loop gain scales with "
+                              "k_e / k_e_hat: on the arm it settles at 5x, limit-cycles at 10x (0.35 N rms) "
+                              "and 15.6x (0.9 N rms, k_e = 10000 at the default), and rises slowly below 0.3x")
     ftsmc_xe_dot_hat: float = _p(0.0, -10.0, 10.0, "m/s", "rough surface velocity estimate (default 0)")
-    ftsmc_v_max: float = _p(0.2, 1e-4, 10.0, "m/s", "bound on the commanded offset rate (default 0.2)")
+    ftsmc_v_max: float = _p(0.2, 1e-4, 10.0, "m/s", "bound on the commanded offset rate in contact (default 0.2)")
+    ftsmc_v_approach: float = _p(0.01, 1e-4, 10.0, "m/s",
+                                 "bound on the commanded offset rate out of contact: the approach speed "
+                                 "(default 0.01 m/s; sets the impact, k_e * v, on a stiff surface)")
+    ftsmc_int_band: float = _p(0.1, 0.0, 1.0, "",
+                               "sigma starts integrating, after a touch, once |e| <= this fraction of "
+                               "|f_r| (anti-windup through the rise; default 0.1)")
     ftsmc_sigma_max: float = _p(50.0, 1e-3, 1e6, "N*s", "bound on sigma = integral of e (default 50)")
 
     def validate(self) -> "ControllerParams":
