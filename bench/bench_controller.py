@@ -63,11 +63,13 @@ def skfuzzy_same_inference(params: ControllerParams, outputs, picks):
     clock = time.perf_counter
     for i in picks:
         o = outputs[i]
-        x1 = min(abs(o.e) * params.fc1_gain_e, 6.0)
-        x2 = min(abs(o.ec) * params.fc1_gain_ec, 6.0)
+        f_ref = max(abs(o.f_r), params.f_ref_min)       # the strategy's relative inputs
+        e_n, ec_n = o.e / f_ref, params.fc2_gain_ec * o.ec / f_ref
+        x1 = min(abs(e_n) * params.fc1_gain_e, 6.0)
+        x2 = min(abs(ec_n) * params.fc1_gain_ec, 6.0)
         t0 = clock()
         alpha = max(fc1(x1), fc1(x2), params.alpha_floor)
-        dd, dk = fc2(o.e / alpha, params.fc2_gain_ec * o.ec / alpha)
+        dd, dk = fc2(5.0 * e_n / alpha, 5.0 * ec_n / alpha)
         times.append(clock() - t0)
         diff["alpha"] = max(diff["alpha"], abs(alpha - o.alpha))
         diff["delta_d"] = max(diff["delta_d"], abs(o.beta1 * dd - o.delta_d) / (6.0 * o.beta1))

@@ -27,11 +27,12 @@ TOL = 1e-6
 def reference():
     rng = np.random.default_rng(21)
     params = ControllerParams()
-    e = rng.uniform(-9.0, 9.0, N)                 # |e| * 1 beyond 6 saturates
-    ec = rng.uniform(-90.0, 90.0, N)              # |ec| * 0.1 beyond 6 saturates
+    # relative inputs (e / f_ref, lambda ec / f_ref); times the default gain 6, beyond 1 saturates
+    e = rng.uniform(-1.5, 1.5, N)
+    ec = rng.uniform(-1.5, 1.5, N)
     e[:500] = 0.0
     ec[500:1000] = 0.0
-    e[1000:1500] = rng.choice([3.0, 6.0], 500)    # on set centres
+    e[1000:1500] = rng.choice([3.0, 6.0], 500) / params.fc1_gain_e    # on set centres
     x1 = np.abs(e) * params.fc1_gain_e
     x2 = np.abs(ec) * params.fc1_gain_ec
     phi = lowlevel_fc1(np.concatenate([x1, x2]), SIGMA_IN_DEFAULT, SIGMA_OUT_DEFAULT)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from . import scenario as scenarios
+from .analysis.guard_metrics import GUARD_COLUMN, guard_cell
 from .analysis.ideal_contact import ideal_contact
 from .runner import run_scenario
 
@@ -235,8 +236,9 @@ def ablation_table(results: Dict[str, Dict[str, Any]]) -> str:
 
 
 def metrics_table(results: Dict[str, Dict[str, Any]]) -> str:
-    rows = ["| run | settings | contact (s) | ss error (N) | rms error (N) | max abs error (N) | overshoot (N) | settling (s) |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| run | settings | contact (s) | ss error (N) | rms error (N) | max abs error (N) | overshoot (N) | "
+            f"settling (s) | {GUARD_COLUMN} |",
+            "|---|---|---|---|---|---|---|---|---|"]
     labels = {r.key: r.label for r in paper_runs()}
     for key in [r.key for r in paper_runs()]:
         m = results[key]["metrics"]
@@ -244,7 +246,7 @@ def metrics_table(results: Dict[str, Dict[str, Any]]) -> str:
         rows.append(f"| {key} | {labels[key]} | {_fmt(m.get('contact_time_s'), '{:.3f}')} | "
                     f"{_fmt(f['steady_state_error_N'])} | {_fmt(f['rms_error_N'], '{:.4f}')} | "
                     f"{_fmt(f['max_abs_error_N'], '{:.4f}')} | {_fmt(f['overshoot_N'], '{:.4f}')} | "
-                    f"{_fmt(f['settling_time_s'], '{:.2f}')} |")
+                    f"{_fmt(f['settling_time_s'], '{:.2f}')} | {guard_cell(m)} |")
     return "\n".join(rows) + "\n"
 
 

@@ -51,7 +51,7 @@ class ControllerState:
     k_sw: float = 0.0
     s_prev: float = 0.0
     s_started: bool = False
-    touched: bool = False   # FTSMC: contact has been made (sigma integrates from then on)
+    touched: bool = False   # FTSMC: sigma integrates (set in contact once |e| is small, cleared when contact is lost)
     rejected: int = 0       # steps whose inputs were not finite (held)
     s_ff: float = 0.0       # vuf_mraic: windowed means of f'^2 and delta_x'^2 (vuf.stiffness_seen)
     s_xx: float = 0.0
