@@ -6,6 +6,8 @@ the adaptive gain to 1 / b.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -49,11 +51,18 @@ def test_plant_output_converges_to_reference_model(b):
         assert gains[end] == pytest.approx(1.0 / b, rel=0.01)
 
 
-def test_gate_holds_gain_and_restarts_model_from_measurement():
+def test_gate_relaxes_gain_toward_one_and_restarts_model_from_measurement():
+    """Out of contact: no adaptation from the error, k_a - 1 decays as exp(-t / leak_tau), the
+    reference model restarts from the measured force."""
     params = ControllerParams()
     state = mrac.MracState(y_m=3.0, y_m_dot=2.0, k_a=1.7)
     state, out = mrac.step(state, mrac.MracInputs(0.01, 4.0, 5.0, active=False), params, DT)
-    assert (state.k_a, state.y_m, state.y_m_dot, out.u) == (1.7, 0.01, 0.0, 1.7 * 5.0)
+    decay = math.exp(-DT / params.mrac_leak_tau)
+    assert state.k_a == pytest.approx(1.0 + 0.7 * decay, rel=1e-12)
+    assert (state.y_m, state.y_m_dot, out.u) == (0.01, 0.0, state.k_a * 5.0)
+    for _ in range(int(round(5 * params.mrac_leak_tau / DT)) - 1):
+        state, out = mrac.step(state, mrac.MracInputs(0.0, 0.0, 5.0, active=False), params, DT)
+    assert state.k_a == pytest.approx(1.0 + 0.7 * math.exp(-5.0), rel=1e-9)
 
 
 def test_normalised_adaptation_is_alike_for_any_reference():

@@ -58,7 +58,7 @@ def test_adaptation_stays_in_bounds_and_searches_slowly(d, delta_d, contact, u):
         assert d2 >= params.approach_damping and u / d2 <= params.approach_speed + 1e-12
         assert d2 >= d or d2 == params.d_max
     else:
-        assert d2 == pytest.approx(min(max(d * math.exp(DT * params.g_d * delta_d), params.d_min), params.d_max))
+        assert d2 == pytest.approx(min(max(d * math.exp(min(max(DT * params.g_d * delta_d, -0.5), 0.5)), params.d_min), params.d_max))
 
 
 def test_offset_mode_is_relative_to_d0():

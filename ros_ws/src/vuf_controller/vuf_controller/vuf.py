@@ -80,8 +80,11 @@ def adapt_impedance(d: float, k: float, delta_d: float, delta_k: float, contact:
         d = params.d * (1.0 + params.fc2_scale * delta_d)
         k = params.k * (1.0 + params.fc2_scale * delta_k)
     elif contact:
-        d = d * math.exp(dt * params.g_d * delta_d)
-        k = k * math.exp(dt * params.g_k * delta_k)
+        # beta (Eq. 24) grows with |e| without bound: at most a factor e^(1/2) per step
+        a = dt * params.g_d * delta_d
+        b = dt * params.g_k * delta_k
+        d = d * math.exp(-0.5 if a < -0.5 else (0.5 if a > 0.5 else a))
+        k = k * math.exp(-0.5 if b < -0.5 else (0.5 if b > 0.5 else b))
     if not contact:
         d_search = params.approach_damping
         if params.approach_speed > 0.0 and abs(u) > d_search * params.approach_speed:
