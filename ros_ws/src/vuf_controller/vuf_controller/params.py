@@ -86,7 +86,7 @@ class ControllerParams:
                           "offset mode: d = d0 (1 + fc2_scale delta_d), delta_d in [-3 beta, 3 beta] "
                           "(default 0.25)")
     g_d: float = _p(8.0, 0.0, 1e4, "1/s", "integrate mode: dd/dt = g_d d delta_d in contact (default 8)")
-    g_k: float = _p(8.0, 0.0, 1e4, "1/s", "integrate mode: dk/dt = g_k k delta_k in contact (default 8; "
+    g_k: float = _p(2.0, 0.0, 1e4, "1/s", "integrate mode: dk/dt = g_k k delta_k in contact (default 2; "
                     "k0 = 0 keeps k = 0)")
     approach_damping: float = _p(250.0, 0.0, 1e5, "N*s/m",
                                  "contact search: out of contact the damping is at least this, so the tool "
