@@ -238,6 +238,14 @@ def load(name_or_path: str, overrides: Sequence[str] = (), strategy: Optional[st
         data.setdefault("controller", {})["strategy"] = strategy
     if duration is not None:
         data["duration"] = duration
+    return from_dict(data, source)
+
+
+def from_dict(data: Mapping[str, Any], source: str = "mapping") -> Scenario:
+    """Validate a scenario given as a mapping (a parsed YAML file, or `Scenario.to_dict()`: a
+    sweep ships resolved scenarios to its workers this way)."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"scenario {source}: expected a mapping at the top level, got {type(data).__name__}")
     top = {k: v for k, v in data.items() if k not in SECTIONS}
     run = _build(RunParams, "", top, source)
     _check_timing(run, source)

@@ -1,81 +1,94 @@
-"""`vuf sweep SCENARIO --grid section.key=v1,v2,... [--grid ...]`: a scenario over the
-Cartesian product of parameter values, runs spread over the cores, one metrics table."""
+"""`vuf sweep SCENARIO --grid section.key=v1,v2,... [--grid ...]`: a scenario (or several) over
+the Cartesian product of parameter values, on a Dask cluster, resumable, with tables and maps.
+
+    vuf sweep plane --grid environment.k_e=log:100:30000:6 --grid task.f_r=1,5,10,20 \\
+        --grid controller.strategy=constant,vuf_mraic,ftsmc --scenarios incline,sine \\
+        --duration 25 --map environment.k_e,task.f_r
+
+Runs go to a LocalCluster (one worker per core) unless `--scheduler tcp://HOST:PORT` names a
+running one, or `--serial` keeps them in this process. Each finished run is filed under
+OUT/runs as it arrives; running the same command again reuses them. The exit status is the
+number of failed runs (at most 100), 0 when all succeeded; 130 after Ctrl-C.
+"""
 from __future__ import annotations
 
 import argparse
-import itertools
-import json
-import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Dict, List, Sequence, Tuple
 
-from .. import scenario as scenarios
-from ..runner import BACKENDS, run_scenario
+from ..runner import BACKENDS
+from ..sweep import grid as grids
+from ..sweep.engine import Engine, Progress, run_all
+from ..sweep.store import RunStore
+from ..sweep.tables import write_tables
 
-
-def parse_grid(entries: Sequence[str]) -> List[Tuple[str, List[str]]]:
-    grid = []
-    for entry in entries:
-        key, sep, values = entry.partition("=")
-        items = [v.strip() for v in values.split(",") if v.strip()]
-        if not sep or not key or not items:
-            raise ValueError(f"--grid {entry!r}: expected section.key=v1,v2,...")
-        grid.append((key.strip(), items))
-    if not grid:
-        raise ValueError("vuf sweep needs at least one --grid section.key=v1,v2,...")
-    return grid
+MAX_EXIT = 100
 
 
-def _run(name: str, overrides: Tuple[str, ...], strategy, duration, backend: str, out: str) -> Dict:
-    sc = scenarios.load(name, overrides, strategy=strategy, duration=duration)
-    outcome = run_scenario(sc, backend, Path(out), overwrite=True, figures=False)
-    return {"overrides": list(overrides), "metrics": outcome.metrics}
+def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="run on this Dask scheduler (started with `dask scheduler`; workers with `dask worker`)")
+    parser.add_argument("--workers", type=int, default=0,
+                        help="LocalCluster worker processes (default: one per core)")
+    parser.add_argument("--serial", action="store_true", help="run in this process, one run at a time (no Dask)")
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", nargs="?", help="a shipped scenario or a YAML file")
+    parser.add_argument("--scenarios", metavar="A,B,C", help="more scenarios: every grid point runs on each")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="fixed override for every run (repeatable)")
+    parser.add_argument("--strategy", choices=("constant", "vuf_mraic", "ftsmc"))
+    parser.add_argument("--duration", type=float, help="sim duration of every run (s)")
+    parser.add_argument("--backend", choices=BACKENDS, default="core")
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario")
+    add_run_arguments(parser)
     parser.add_argument("--grid", action="append", default=[], metavar="SECTION.KEY=V1,V2,...",
-                        help="values to sweep (repeatable: the runs are the Cartesian product)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
-    parser.add_argument("--strategy", choices=("constant", "vuf_mraic", "ftsmc"))
-    parser.add_argument("--duration", type=float)
-    parser.add_argument("--backend", choices=BACKENDS, default="core")
-    parser.add_argument("--workers", type=int, default=0, help="parallel runs (default: one per core)")
+                        help="values to sweep, or log:LO:HI:N / lin:LO:HI:N (repeatable: the runs are the "
+                             "Cartesian product); the key scenario sweeps scenarios")
+    add_engine_arguments(parser)
+    parser.add_argument("--keep-runs", action="store_true",
+                        help="keep each run's bag, metrics.json and figures in OUT/runs/<run id>/ (on its worker)")
+    parser.add_argument("--map", metavar="KEY1,KEY2", help="draw heatmaps over these two grid keys at the end")
+    parser.add_argument("--metrics", metavar="EXPR,...", help="metrics for --map (default: see vuf map --help)")
     parser.add_argument("--out", type=Path, help="output directory (default out/sweep-<scenario>)")
     parser.set_defaults(func=main)
 
 
 def main(args) -> int:
-    grid = parse_grid(args.grid)
-    scenarios.load(args.scenario, args.overrides, strategy=args.strategy, duration=args.duration)  # validate early
-    combos = [tuple(args.overrides) + tuple(f"{k}={v}" for k, v in zip([g[0] for g in grid], values))
-              for values in itertools.product(*[g[1] for g in grid])]
-    for combo in combos:  # refuse a bad value before anything runs
-        scenarios.load(args.scenario, combo, strategy=args.strategy, duration=args.duration)
-    out = args.out or Path("out") / f"sweep-{Path(args.scenario).stem}"
-    out.mkdir(parents=True, exist_ok=True)
-    workers = args.workers or min(len(combos), os.cpu_count() or 1)
-    results = []
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_run, args.scenario, combo, args.strategy, args.duration, args.backend,
-                               str(out / f"run{i:03d}")) for i, combo in enumerate(combos)]
-        for done, future in enumerate(as_completed(futures), 1):
-            results.append(future.result())
-            print(f"[{done}/{len(combos)}] {' '.join(results[-1]['overrides'][len(args.overrides):])}", flush=True)
-    keys = [g[0] for g in grid]
-    rows = ["| " + " | ".join(keys) + " | ss error (N) | rms error (N) | overshoot (N) | settling (s) |",
-            "|" + "---|" * (len(keys) + 4)]
-    order = {c: i for i, c in enumerate(combos)}
-    for r in sorted(results, key=lambda r: order[tuple(r["overrides"])]):
-        values = [o.split("=", 1)[1] for o in r["overrides"][len(args.overrides):]]
-        f = r["metrics"]["force"]
-        cells = [("—" if f[k] is None else f"{f[k]:.4f}") for k in
-                 ("steady_state_error_N", "rms_error_N", "overshoot_N", "settling_time_s")]
-        rows.append("| " + " | ".join(values + cells) + " |")
-    table = "\n".join(rows) + "\n"
-    (out / "sweep.md").write_text(table)
-    (out / "sweep.json").write_text(json.dumps(results, indent=2) + "\n")
-    print(table)
-    print(f"table {out / 'sweep.md'}")
-    return 0
+    grid = grids.parse_grid(args.grid)
+    if not grid:
+        raise ValueError("vuf sweep needs at least one --grid section.key=v1,v2,...")
+    names = grids.scenario_list(args.scenario, args.scenarios)
+    specs = grids.expand(names, grid, args.overrides, args.strategy, args.duration, args.backend)
+    axes = None
+    if args.map:
+        from ..sweep.maps import parse_axes
+
+        axes = parse_axes(args.map, [k for k, _ in grid] + ([grids.SCENARIO_KEY] if len(names) > 1 else []))
+    stem = Path(names[0]).stem if names else "grid"
+    out = args.out or Path("out") / f"sweep-{stem}"
+    store = RunStore(out)
+    progress = Progress()
+    records = {}
+    interrupted = False
+    try:
+        with Engine(args.scheduler, args.workers, args.serial) as engine:
+            records = run_all(specs, store, engine, args.keep_runs, progress)
+    except KeyboardInterrupt:
+        interrupted = True
+    ordered = [records.get(s.run_id) or store.get(s.run_id) for s in specs]
+    ordered = [r for r in ordered if r is not None]
+    title = f"vuf sweep: {len(ordered)}/{len(specs)} runs recorded"
+    paths = write_tables(out, ordered, title)
+    print(progress.summary(out, interrupted))
+    print("tables " + ", ".join(str(p) for p in paths))
+    if axes and not interrupted:
+        from ..sweep.maps import draw_maps
+
+        for path in draw_maps(out, axes, args.metrics):
+            print(f"map    {path}")
+    if interrupted:
+        return 130
+    return min(len(progress.failed), MAX_EXIT)
