@@ -1,5 +1,7 @@
 """Force-tracking metrics of one run (DESIGN §7, ``metrics.json``).
 
+Besides DESIGN §7's keys the force block has ``peak_force_N`` (max f over the run) and
+``samples_out_of_contact`` (samples with f <= 0 after the first contact; None if never touched).
 The caller adds scenario, strategy, backend, dt, duration_s, wall_time_s and real_time_factor;
 this module computes ``contact_time_s`` and the ``force`` block from the force trace f(t)
 (/ft_sensor/wrench force.x) and the desired force f_r. Undefined values (no contact, an empty
@@ -87,7 +89,8 @@ def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
     t, f, ref = _trace(series, f_r)
     error = ref - f
     force: Dict[str, Any] = {"rms_error_N": None, "max_abs_error_N": None, "steady_state_error_N": None,
-                             "overshoot_N": None, "settling_time_s": None}
+                             "overshoot_N": None, "settling_time_s": None, "peak_force_N": None,
+                             "samples_out_of_contact": None}
     result: Dict[str, Any] = {"contact_time_s": None, "force": force, "samples": int(t.size)}
     if t.size == 0:
         return result
@@ -96,10 +99,13 @@ def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
     force["steady_state_error_N"] = float(np.mean(error[last]))
     force["final_force_N"] = float(np.mean(f[last]))
     force["overshoot_N"] = max(0.0, float(np.max(f - ref)))
+    force["peak_force_N"] = float(np.max(f))
     t_contact = contact_time(t, f)
     result["contact_time_s"] = t_contact
     if t_contact is None:
         return result
+    # contact as contact_time defines it (f > 0); a sample at f <= 0 after first touch lost it
+    force["samples_out_of_contact"] = int(np.count_nonzero(f[t >= t_contact] <= 0.0))
     window = error[t >= t_contact + params.error_window_delay_s]
     force["rms_error_N"] = _none_if_empty(window, lambda e: np.sqrt(np.mean(e * e)))
     force["max_abs_error_N"] = _none_if_empty(window, lambda e: np.max(np.abs(e)))
