@@ -1,4 +1,4 @@
-"""The `vuf` command line: run, compare, paper, sweep; topic, node, param and bag verbs.
+"""The `vuf` command line: run, compare, paper, sweep, map, tune; topic, node, param and bag verbs.
 
 Each verb group lives in its own module under `vuf_bringup.commands` and registers its
 subcommands here; the topic/node/param/bag verbs mirror ros2cli's verbs, flags and output
@@ -17,7 +17,9 @@ VERBS = (
     ("run", "run", "run one scenario through the node graph or the core backend"),
     ("compare", "compare", "run one scenario with several strategies and overlay the results"),
     ("paper", "paper", "reproduce the paper's Section 5 (plane, incline, sine)"),
-    ("sweep", "sweep", "run a scenario over a grid of parameter values"),
+    ("sweep", "sweep", "run scenarios over a grid of parameter values (Dask), resumable, with maps"),
+    ("map", "map", "heatmaps of a sweep's metrics over two grid keys, strategies side by side"),
+    ("tune", "tune", "tune scenario parameters with Optuna on the sweep engine"),
     ("topic", "topic", "list, echo and measure topics (like ros2 topic)"),
     ("node", "node", "list nodes (like ros2 node)"),
     ("param", "param", "list, get, set, dump and load parameters (like ros2 param)"),
