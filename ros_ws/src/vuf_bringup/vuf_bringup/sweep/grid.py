@@ -46,7 +46,7 @@ class RunSpec:
         return dict(self.grid)
 
     def label(self) -> str:
-        return " ".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in self.grid) or self.scenario
+        return " ".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in self.grid if k != SCENARIO_KEY)
 
     def task(self, keep_dir: Optional[str]) -> Dict[str, Any]:
         """What a worker needs (plain data: no path on this machine, no object of ours)."""
