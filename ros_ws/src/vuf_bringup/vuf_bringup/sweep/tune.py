@@ -155,9 +155,9 @@ def history_png(study, path: Path, objective_label: str) -> Optional[Path]:
     with warnings.catch_warnings():  # the matplotlib backend of optuna.visualization is marked experimental
         warnings.simplefilter("ignore")
         ax = plot_optimization_history(study, target_name=objective_label)
-    ax.figure.set_size_inches(7, 4)
-    ax.figure.tight_layout()
-    ax.figure.savefig(path, dpi=110)
+    ax.set_title(f"vuf tune: {objective_label} per trial")
+    ax.figure.set_size_inches(8, 4)
+    ax.figure.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(ax.figure)
     return path
 
