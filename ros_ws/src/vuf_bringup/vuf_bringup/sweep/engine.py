@@ -132,7 +132,8 @@ class Progress:
     def begin(self, total: int, reused: int, where: str) -> None:
         self.total, self.reused, self.start = total, reused, time.monotonic()
         todo = total - reused
-        self._say(f"sweep: {total} runs, {reused} reused from earlier, {todo} to run on {where}")
+        self._say(f"sweep: {total} runs, {reused} reused from earlier, "
+                  + (f"{todo} to run on {where}" if todo else "nothing to run"))
 
     def done(self, spec: RunSpec, record: Dict[str, Any]) -> None:
         self.computed += 1
@@ -188,7 +189,7 @@ def run_all(specs: Sequence[RunSpec], store: RunStore, engine: Engine, keep_runs
             todo.append(spec)
     if todo:
         engine.start()
-    progress.begin(len(specs), len(records), engine.describe() if todo else "nothing")
+    progress.begin(len(specs), len(records), engine.describe() if todo else "")
     keep = {s.run_id: str(store.keep_dir(s.run_id)) for s in todo} if keep_runs else {}
     for spec, record in engine.results(todo, keep):
         store.put(record)
