@@ -159,8 +159,7 @@ def _figure(records, axes, strategies, metric: Metric, title: str, path: Path) -
     mesh = None
     for ax, strategy in zip(panels[0], strategies):
         z = grids[strategy]
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("#d0d0d0")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="#d0d0d0")
         mesh = ax.pcolormesh(ex, ey, np.ma.masked_invalid(z), cmap=cmap, norm=norm, edgecolors="white", linewidth=0.5)
         cx = np.asarray(xs, float) if kx != "categorical" else np.arange(len(xs))
         cy = np.asarray(ys, float) if ky != "categorical" else np.arange(len(ys))
