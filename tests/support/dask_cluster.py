@@ -16,6 +16,16 @@ DASK = str(Path(sys.executable).with_name("dask"))
 START_TIMEOUT_S = 180.0  # imports on a loaded 2-core machine take long
 
 
+def wait_until(condition, what: str, timeout: float = 300.0, proc=None) -> None:
+    """Poll `condition` until it holds; fail if `proc` exits first or `timeout` passes."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"the process exited ({proc.returncode}) while waiting for {what}")
+        assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
+        time.sleep(0.05)
+
+
 def ppid(pid: int) -> int:
     """Parent pid from /proc/<pid>/stat (field 4, after the command name in parentheses)."""
     return int(Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[1])

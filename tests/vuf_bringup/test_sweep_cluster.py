@@ -5,13 +5,12 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
-from dask_cluster import DaskCluster  # noqa: E402
+from dask_cluster import DaskCluster, wait_until  # noqa: E402
 
 from vuf_bringup.cli import main  # noqa: E402
 
@@ -40,15 +39,6 @@ def test_runs_go_to_the_clusters_workers_and_a_rerun_reuses_all_six(tmp_path, ca
         assert json.loads((out / "sweep.json").read_text()) == records  # the same records: nothing ran again
 
 
-def _wait(condition, what, timeout=300.0, proc=None):
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if proc is not None and proc.poll() is not None:
-            raise AssertionError(f"the sweep exited ({proc.returncode}) while waiting for {what}")
-        assert time.monotonic() < deadline, f"no {what} within {timeout:g} s"
-        time.sleep(0.1)
-
-
 def test_a_worker_killed_mid_sweep_loses_no_run(tmp_path):
     out = tmp_path / "sweep"
     log = tmp_path / "sweep.log"
@@ -59,9 +49,9 @@ def test_a_worker_killed_mid_sweep_loses_no_run(tmp_path):
             sweep = subprocess.Popen(cmd, stdout=stream, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         try:
             runs = out / "runs"
-            _wait(lambda: runs.is_dir() and any(runs.glob("*.json")), "first finished run", proc=sweep)
+            wait_until(lambda: runs.is_dir() and any(runs.glob("*.json")), "first finished run", proc=sweep)
             busy = {}
-            _wait(lambda: busy.update({w: k for w, k in cluster.processing().items() if k}) or busy,
+            wait_until(lambda: busy.update({w: k for w, k in cluster.processing().items() if k}) or busy,
                   "a worker with a run", proc=sweep)
             victim = sorted(busy)[0]
             info = cluster.info()

@@ -7,12 +7,14 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
-from vuf_bringup.cli import main
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from dask_cluster import wait_until  # noqa: E402
+
+from vuf_bringup.cli import main  # noqa: E402
 
 pytestmark = pytest.mark.timeout(900)
 WALL_CLOCK = {"wall_time_s", "real_time_factor", "worker", "wall_s"}  # the only columns allowed to differ
@@ -69,11 +71,8 @@ def test_ctrl_c_keeps_finished_runs_and_the_same_command_computes_the_rest(tmp_p
     with open(log, "w") as stream:
         proc = subprocess.Popen(cmd, stdout=stream, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 300
-        while not (out / "runs").is_dir() or not list((out / "runs").glob("*.json")):
-            assert proc.poll() is None, log.read_text()
-            assert time.monotonic() < deadline, "no run finished"
-            time.sleep(0.05)
+        wait_until(lambda: (out / "runs").is_dir() and any((out / "runs").glob("*.json")), "a finished run",
+                   proc=proc)
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=120)
     finally:

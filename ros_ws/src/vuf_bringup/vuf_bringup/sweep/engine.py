@@ -58,6 +58,9 @@ class Engine:
                                    f"port open?") from None
             except (ValueError, TypeError) as exc:
                 raise ValueError(f"--scheduler {self.scheduler!r}: {exc}; expected tcp://HOST:PORT") from None
+            if not self.worker_addresses():
+                print(f"sweep: the scheduler at {self.scheduler} has no workers yet; the runs wait for one "
+                      f"(`dask worker {self.scheduler}`)", file=sys.stderr, flush=True)
         else:
             self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                         dashboard_address=None, scheduler_port=0, silence_logs=logging.ERROR)

@@ -114,7 +114,8 @@ def _load(scenario: str, overrides: Sequence[str], strategy, duration, what: str
 
 
 def expand(names: Sequence[str], grid_text: Sequence[Tuple[str, List[str]]], base: Sequence[str] = (),
-           strategy: Optional[str] = None, duration: Optional[float] = None, backend: str = "core") -> List[RunSpec]:
+           strategy: Optional[str] = None, duration: Optional[float] = None, backend: str = "core",
+           flag: str = "--grid") -> List[RunSpec]:
     """Every run of the grid, in grid order (scenarios outermost); a bad key or value is refused
     here, naming it, before anything runs."""
     grid_text = list(grid_text)
@@ -136,7 +137,7 @@ def expand(names: Sequence[str], grid_text: Sequence[Tuple[str, List[str]]], bas
             continue
         values = []
         for item in items:  # each key and value alone first: the error names the entry
-            _load(scenario_values[0], list(base) + [f"{key}={item}"], strategy, duration, f"--grid {key}={item}")
+            _load(scenario_values[0], list(base) + [f"{key}={item}"], strategy, duration, f"{flag} {key}={item}")
             values.append(scenarios.parse_override(f"{key}={item}")[1])
         grid.append((key, values))
     runs: List[RunSpec] = []

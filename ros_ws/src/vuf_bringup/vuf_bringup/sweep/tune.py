@@ -114,7 +114,7 @@ def known_metric_keys(resolved: Dict[str, Any], backend: str) -> List[str]:
 
 def trial_specs(names, dims, params: Dict[str, Any], base, strategy, duration, backend) -> List[RunSpec]:
     grid = [(d.key, [_text(params[d.key])]) for d in dims]
-    return expand(names, grid, base, strategy, duration, backend)
+    return expand(names, grid, base, strategy, duration, backend, flag="--space")
 
 
 def objective_value(values: Sequence[Optional[float]], aggregate: str) -> Optional[float]:
@@ -278,8 +278,8 @@ def tune(out: Path, setup: TuneSetup, dims: Sequence[Dimension], trials: int, en
                                     setup.aggregate)
             shown = " ".join(f"{k.rsplit('.', 1)[-1]}={_text(v)}" for k, v in params.items())
             if value is None:
-                errors = "; ".join(r["error"] or f"{metric.label} undefined" for r in runs
-                                   if r["status"] != "ok" or metric.value(r["metrics"]) is None)
+                errors = "; ".join(f"{r['scenario']}: " + (r["error"] or f"{metric.label} undefined (run too short?)")
+                                   for r in runs if r["status"] != "ok" or metric.value(r["metrics"]) is None)
                 trial.set_user_attr("error", errors)
                 study.tell(trial, state=TrialState.FAIL)
                 say(f"[{finished()}/{trials}] trial {trial.number} {shown}: failed ({errors})")
