@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -62,8 +64,18 @@ class Engine:
                 print(f"sweep: the scheduler at {self.scheduler} has no workers yet; the runs wait for one "
                       f"(`dask worker {self.scheduler}`)", file=sys.stderr, flush=True)
         else:
-            self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, scheduler_port=0, silence_logs=logging.ERROR)
+            # Ctrl-C in a terminal reaches the whole process group: the workers would die with a
+            # KeyboardInterrupt traceback each while this process cancels their runs and closes
+            # the cluster in order. A signal ignored at exec stays ignored in the child (Python then
+            # installs no handler of its own), so the workers start with SIGINT ignored.
+            main = threading.current_thread() is threading.main_thread()
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            try:
+                self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, scheduler_port=0, silence_logs=logging.ERROR)
+            finally:
+                if previous is not None:
+                    signal.signal(signal.SIGINT, previous)
             self.client = Client(self.cluster, set_as_default=False)
 
     def __exit__(self, *exc) -> None:
