@@ -1,4 +1,5 @@
-"""vuf sweep: the Cartesian product of --grid values, one table row per run, in grid order."""
+"""vuf sweep: the Cartesian product of --grid values, one table row per run, in grid order (the
+Dask engine itself is tested in test_sweep_local.py and test_sweep_cluster.py)."""
 import json
 
 import pytest
@@ -9,7 +10,7 @@ from vuf_bringup.cli import main
 def test_sweep_grid(tmp_path, capsys):
     out = tmp_path / "sweep"
     code = main(["sweep", "plane", "--grid", "controller.d=40,350", "--grid", "task.f_r=2,5", "--strategy",
-                 "constant", "--duration", "0.3", "--workers", "2", "--out", str(out)])
+                 "constant", "--duration", "0.3", "--serial", "--out", str(out)])
     assert code == 0
     results = json.loads((out / "sweep.json").read_text())
     assert sorted(tuple(r["overrides"]) for r in results) == sorted(

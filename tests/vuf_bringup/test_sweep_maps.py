@@ -13,12 +13,12 @@ STRATEGIES = ("vuf_mraic", "constant", "ftsmc")
 SURFACES = ("plane", "incline", "sine")
 
 
-def _sweep(folder):
+def _sweep(folder, surfaces=SURFACES):
     """sweep.json records with known metrics (value = a function of the grid point), one failed run."""
     k_es = [float(v) for v in grids.parse_grid(["k=log:100:30000:6"])[0][1]]
     f_rs = [1.0, 5.0, 10.0, 20.0]
     records, truth = [], {}
-    for s_i, surface in enumerate(SURFACES):
+    for s_i, surface in enumerate(surfaces):
         for k_i, k_e in enumerate(k_es):
             for f_i, f_r in enumerate(f_rs):
                 for st_i, strategy in enumerate(STRATEGIES):
@@ -57,7 +57,7 @@ def test_one_png_per_scenario_and_metric_with_the_worst_cell_per_strategy(tmp_pa
 
 
 def test_default_axes_and_metrics_and_bad_requests(tmp_path, capsys):
-    _sweep(tmp_path)
+    _sweep(tmp_path, surfaces=("plane",))
     assert main(["map", str(tmp_path)]) == 0  # the two keys besides scenario and strategy; the metrics it has
     out = capsys.readouterr().out
     assert "plane-abs-force.steady_state_error_N.png" in out and "plane-force.peak_force_N.png" in out
