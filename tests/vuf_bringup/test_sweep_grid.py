@@ -63,6 +63,10 @@ def test_bad_keys_and_values_are_refused_naming_them():
     with pytest.raises(ValueError, match="not both"):
         grids.expand(["plane"], grids.parse_grid(["scenario=plane,sine"]))
     assert [r.scenario for r in grids.expand([], grids.parse_grid(["scenario=plane,sine"]))] == ["plane", "sine"]
+    with pytest.raises(ValueError, match="--strategy fixes controller.strategy"):
+        grids.expand(["plane"], grids.parse_grid(["controller.strategy=constant,ftsmc"]), strategy="constant")
+    with pytest.raises(ValueError, match="--duration fixes duration"):
+        grids.expand(["plane"], grids.parse_grid(["duration=1,2"]), duration=3.0)
 
 
 def test_the_resolved_scenario_round_trips_through_from_dict():

@@ -58,9 +58,9 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 def main(args) -> int:
     grid = grids.parse_grid(args.grid)
-    if not grid:
-        raise ValueError("vuf sweep needs at least one --grid section.key=v1,v2,...")
     names = grids.scenario_list(args.scenario, args.scenarios)
+    if not grid and len(names) < 2:
+        raise ValueError("vuf sweep needs at least one --grid section.key=v1,v2,... (or several scenarios)")
     specs = grids.expand(names, grid, args.overrides, args.strategy, args.duration, args.backend)
     axes = None
     if args.map:

@@ -119,6 +119,9 @@ def expand(names: Sequence[str], grid_text: Sequence[Tuple[str, List[str]]], bas
     """Every run of the grid, in grid order (scenarios outermost); a bad key or value is refused
     here, naming it, before anything runs."""
     grid_text = list(grid_text)
+    for key, given in (("controller.strategy", strategy), ("duration", duration)):
+        if given is not None and key in (k for k, _ in grid_text):
+            raise ValueError(f"--{key.rsplit('.', 1)[-1]} fixes {key} for every run: drop it or the --grid {key}")
     if any(k == SCENARIO_KEY for k, _ in grid_text):
         if names:
             raise ValueError("give the scenarios either as SCENARIO/--scenarios or as --grid scenario=..., not both")
