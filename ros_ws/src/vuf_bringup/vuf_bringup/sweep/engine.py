@@ -100,6 +100,8 @@ class Engine:
     def results(self, specs: Sequence[RunSpec], keep_dirs: Dict[str, Optional[str]]
                 ) -> Iterator[Tuple[RunSpec, Dict[str, Any]]]:
         """(spec, record) for each run, in the order they finish."""
+        if not specs:
+            return
         self.start()
         if self.serial:
             for spec in specs:
