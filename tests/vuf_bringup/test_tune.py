@@ -4,6 +4,7 @@ import csv
 import io
 import json
 
+import optuna
 import pytest
 import yaml
 
@@ -37,9 +38,13 @@ def test_tune_beats_the_starting_point_and_best_yaml_reproduces_the_best_trial(t
     assert again["force"] == best["runs"]["plane"]["metrics"]["force"]
     assert abs(again["force"]["steady_state_error_N"]) == best["value"]
     capsys.readouterr()
-    # the study is kept: the same command with more trials goes on from trial 5, reusing what ran
-    assert main(["tune", *BASE, *SPACE, "--trials", "6", "--serial", "--out", str(out)]) == 0
+    # the study is kept: the same command with more trials goes on from trial 5, here on a LocalCluster
+    assert main(["tune", *BASE, *SPACE, "--trials", "6", "--workers", "1", "--out", str(out)]) == 0
     assert "5 of 6 trials done" in capsys.readouterr().out
+    study = optuna.load_study(study_name="vuf-tune", storage=f"sqlite:///{out / 'study.db'}")
+    assert [t.number for t in study.trials] == list(range(6))
+    (run,) = study.trials[5].user_attrs["runs"]
+    assert json.loads((out / "runs" / f"{run}.json").read_text())["worker"].startswith("tcp://")
     trials_after = list(csv.DictReader(io.StringIO((out / "trials.csv").read_text())))
     assert len(trials_after) == 6 and trials_after[:5] == trials
 
