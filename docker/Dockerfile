@@ -8,9 +8,11 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
         python3-colcon-common-extensions \
         ros-jazzy-pinocchio ros-jazzy-rosbag2-storage-mcap ros-jazzy-ros2bag \
     && rm -rf /var/lib/apt/lists/*
-# Not packaged by apt for Jazzy: bag libraries and the fuzzy oracle used by tests and benchmarks.
+# Not packaged by apt for Jazzy: bag libraries, the fuzzy oracle used by tests and benchmarks, and
+# the sweep engine (Dask) and tuner (Optuna) of vuf sweep / vuf tune (pins as in requirements.lock).
 RUN pip3 install --no-cache-dir --break-system-packages \
-        mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 scikit-fuzzy==0.5.0 networkx==3.6.1
+        mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 scikit-fuzzy==0.5.0 networkx==3.6.1 \
+        dask==2026.11.0 distributed==2026.11.0 optuna==5.1.0
 
 WORKDIR /ws
 COPY ros_ws/src /ws/src
