@@ -1,9 +1,10 @@
 """Force-tracking metrics of one run (DESIGN §7, ``metrics.json``).
 
+Besides DESIGN §7's keys the force block has ``peak_force_N`` (max f over the run),
+``samples_out_of_contact`` (samples with f <= 0 after the first contact; None if never touched)
+and ``contact_dip_N`` (the smooth-contact measure of DESIGN §10: see `contact_dip`).
 The caller adds scenario, strategy, backend, dt, duration_s, wall_time_s and real_time_factor;
 this module computes ``contact_time_s`` and the ``force`` block from the force trace f(t)
-(with, beyond DESIGN §7's keys, ``peak_force_N``, ``out_of_contact_samples`` after first contact and
-``contact_dip_N``, the smooth-contact measure)
 (/ft_sensor/wrench force.x) and the desired force f_r. Undefined values (no contact, an empty
 window) are None (JSON null), never NaN.
 """
@@ -98,7 +99,8 @@ def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
     t, f, ref = _trace(series, f_r)
     error = ref - f
     force: Dict[str, Any] = {"rms_error_N": None, "max_abs_error_N": None, "steady_state_error_N": None,
-                             "overshoot_N": None, "settling_time_s": None}
+                             "overshoot_N": None, "settling_time_s": None, "peak_force_N": None,
+                             "samples_out_of_contact": None, "contact_dip_N": None}
     result: Dict[str, Any] = {"contact_time_s": None, "force": force, "samples": int(t.size)}
     if t.size == 0:
         return result
@@ -112,9 +114,10 @@ def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
     result["contact_time_s"] = t_contact
     if t_contact is None:
         return result
-    first = int(np.flatnonzero(f > 0.0)[0])
-    force["out_of_contact_samples"] = int(np.sum(f[first:] <= 0.0))
-    force["contact_dip_N"] = contact_dip(f[first:], ref[first:])
+    # contact as contact_time defines it (f > 0); a sample at f <= 0 after first touch lost it
+    after = t >= t_contact
+    force["samples_out_of_contact"] = int(np.count_nonzero(f[after] <= 0.0))
+    force["contact_dip_N"] = contact_dip(f[after], ref[after])
     window = error[t >= t_contact + params.error_window_delay_s]
     force["rms_error_N"] = _none_if_empty(window, lambda e: np.sqrt(np.mean(e * e)))
     force["max_abs_error_N"] = _none_if_empty(window, lambda e: np.max(np.abs(e)))
