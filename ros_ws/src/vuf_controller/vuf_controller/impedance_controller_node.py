@@ -83,6 +83,9 @@ class ImpedanceControllerNode(Node):
             self.stage.params = self.params["controller"]
         if "safety" in updated:
             self.stage.safety_params = self.params["safety"]
+        if self.stage.fault and ("controller" in updated or "safety" in updated):
+            self.get_logger().warning(f"parameters changed; the force fault stays latched until ~/reset "
+                                      f"({self.stage.fault})")
 
     def _on_wrench(self, data: bytes) -> None:
         try:
@@ -99,7 +102,12 @@ class ImpedanceControllerNode(Node):
         dt = self.params["node"].dt
         for stamp, wrench in self.pending:
             t = messages.seconds(stamp)
-            self._publish(stamp, self.stage.step(t, wrench[0], dt, wrench))
+            latched = self.stage.fault
+            values = self.stage.step(t, wrench[0], dt, wrench)
+            if self.stage.fault and not latched:  # the log says it, not only /diagnostics
+                self.get_logger().error(f"force fault latched: {self.stage.fault}; retracting along -x "
+                                        f"until ~/reset")
+            self._publish(stamp, values)
         self.pending.clear()
 
     def _on_tick(self) -> None:
@@ -135,8 +143,14 @@ class ImpedanceControllerNode(Node):
         self.pub_diag.publish(messages.diagnostic_array(stamp, [("impedance_controller", level, text, values)]))
 
     def _on_reset(self, _request, response):
+        latched = self.stage.fault
         response.success, response.message = self.stage.reset()
-        self.get_logger().info(f"~/reset: {response.message}")
+        if latched and not self.stage.fault:
+            self.get_logger().info(f"force fault cleared by ~/reset (was: {latched})")
+        elif latched:
+            self.get_logger().warning(f"~/reset refused: {response.message}")
+        else:
+            self.get_logger().info(f"~/reset: {response.message}")
         stamp = self.last_out_ns if self.last_out_ns >= 0 else 0
         level, text = self.stage.status(messages.seconds(stamp))
         self.diag_gate = safety.DiagnosticsGate(level or None, messages.seconds(stamp))

@@ -37,12 +37,15 @@ def _rest_values(params: ControllerParams) -> Dict[str, float]:
 class ImpedanceStage:
     """Holds the controller and safety state between force samples; `params` (and
     `safety_params`) may be replaced between steps (the node does on a parameter change: it
-    takes effect at the next sample)."""
+    takes effect at the next sample). Replacing them never touches the safety state: a
+    latched fault survives every parameter change and only `reset` (~/reset) clears it."""
 
     def __init__(self, params: ControllerParams, safety_params: Optional[safety.SafetyParams] = None) -> None:
         self.params = params
         self.safety_params = safety_params or safety.SafetyParams()
         self.state = strategies.initial_state(params)
+        self.guard = safety.SafetyState()
+        self.values = _rest_values(params)  # the last output (the template while retracting)
 
     @property
     def params(self) -> ControllerParams:
@@ -54,8 +57,11 @@ class ImpedanceStage:
         # the loop (in real-time mode, 300 steps without a torque)
         strategies.prepare(params)
         self._params = params
-        self.guard = safety.SafetyState()
-        self.values = _rest_values(params)  # the last output (the template while retracting)
+
+    @property
+    def fault(self) -> str:
+        """The latched fault ("" = none)."""
+        return self.guard.fault
 
     @property
     def dropped(self) -> int:
