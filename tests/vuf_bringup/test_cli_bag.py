@@ -174,16 +174,14 @@ def test_play_with_clock_drives_the_recorder_sim_time(launch, ros_probe, tmp_pat
     assert "not playing the bag's /clock" in text
     for topic in PLAYED:
         assert [data for _, data in got[topic]] == source[topic]
-    # The recorder stamps each message with the sim time the player's /clock gave it: the bag's
-    # log time, less one tick period (two if a best-effort tick is lost), plus however late the
-    # recorder's callback ran (budget 0.5 s on a loaded 2-core machine; not following the bag
-    # would be off by up to its whole 1 s, or by 1.7e9 s without any clock).
-    original = [T0 + i * STEP_NS for i in range(STEPS + 1)]
+    # The recorder logs each stamped message at its own header stamp (issue 16: as the core
+    # backend does), not at the sim time it arrived: the stamps of this bag (0..1 s) differ from
+    # its log times (T0 + 0..1 s) and from the player's clock (T0 + ...), so this tells them apart.
     for topic in ("/ft_sensor/wrench", "/ee_pose", "/joint_states"):
         times = [t for t, _ in got[topic]]
-        assert times == sorted(times) and T0 <= times[0] and times[-1] <= T0 + STEPS * STEP_NS
-        lags = [(mine - truth) * 1e-9 for mine, truth in zip(times, original)]
-        assert -2.0 / hz <= min(lags) and max(lags) <= 0.5, (topic, min(lags), max(lags))
+        assert times == [i * STEP_NS for i in range(STEPS + 1)], topic
+    states = [t for t, _ in got["/impedance/state"]]
+    assert states == [i * STEP_NS for i in range(STEPS + 1)], "the labelled state's t"
     # The recorded /clock is the player's (tick values), never the bag's own (offset by 1234 ns).
     clocks = [deserialize_message(d, _clock_type()).clock for _, d in got["/clock"]]
     values = [c.sec * 10**9 + c.nanosec for c in clocks]

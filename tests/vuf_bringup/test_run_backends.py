@@ -54,6 +54,54 @@ def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
     for name_, (msgtype, count) in seen.items():
         assert msgtype == topics.TOPICS[name_].type
         assert count == expected[name_], f"{name_}: {count} recorded, {expected[name_]} published"
+    _assert_bags_equal(ros.bag_dir, core.bag_dir)
+
+
+# what only one backend can say in its diagnostics: how arm_sim stepped and was scheduled, and
+# the graph's measured wrench->torque latency
+BACKEND_KEYS = {"mode", "scheduling", "latency_p50_ms", "latency_p99_ms", "latency_samples"}
+
+
+def _messages(bag_dir: Path) -> dict:
+    """{topic: [(log time ns, bytes), ...]} in file order, read with the mcap library."""
+    from mcap.reader import make_reader
+
+    out: dict = {}
+    for path in sorted(Path(bag_dir).glob("*.mcap")):
+        with open(path, "rb") as handle:
+            for _schema, channel, message in make_reader(handle).iter_messages(log_time_order=False):
+                out.setdefault(channel.topic, []).append((message.log_time, bytes(message.data)))
+    return out
+
+
+def _diagnostics(data: bytes) -> list:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    msg = deserialize_message(data, DiagnosticArray)
+    return [(msg.header.stamp.sec, msg.header.stamp.nanosec, s.name, s.level, s.message,
+             {kv.key: kv.value for kv in s.values if kv.key not in BACKEND_KEYS}) for s in msg.status]
+
+
+def _assert_bags_equal(ros_bag: Path, core_bag: Path) -> None:
+    """Message for message, log times included (issue 16): the same bytes on every stepped
+    topic and /clock; the same URDF; the same diagnostics but for BACKEND_KEYS."""
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    a, b = _messages(ros_bag), _messages(core_bag)
+    assert set(a) == set(b) == set(topics.TOPICS)
+    for topic in sorted(a):
+        times_a, times_b = [t for t, _ in a[topic]], [t for t, _ in b[topic]]
+        assert times_a == times_b, f"{topic}: log times differ, first at index " \
+            f"{next(i for i, (x, y) in enumerate(zip(times_a + [None], times_b + [None])) if x != y)}"
+        if topic == topics.DIAGNOSTICS:
+            assert [_diagnostics(d) for _, d in a[topic]] == [_diagnostics(d) for _, d in b[topic]]
+        elif topic == topics.ROBOT_DESCRIPTION:
+            assert [deserialize_message(d, String) for _, d in a[topic]] == \
+                [deserialize_message(d, String) for _, d in b[topic]]
+        else:
+            assert a[topic] == b[topic], f"{topic}: message bytes differ"
 
 
 def test_incline_paper_numbers(tmp_path):

@@ -118,6 +118,27 @@ def test_float64_multi_array(label, data):
     assert list(back.data) == data and back.layout.dim[0].label == label
 
 
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(text, st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1)), max_size=5), vectors)
+def test_float64_multi_array_dimensions(dims, data):
+    ours = cdr.float64_multi_array(dims, data)
+    dim = T["std_msgs/msg/MultiArrayDimension"]
+    ref = T["std_msgs/msg/Float64MultiArray"](
+        layout=T["std_msgs/msg/MultiArrayLayout"](dim=[dim(label=a, size=b, stride=c) for a, b, c in dims],
+                                                  data_offset=0),
+        data=np.array(data, dtype=np.float64))
+    assert ours == _rosbags(ref, "std_msgs/msg/Float64MultiArray")
+    assert cdr.read_float64_multi_array(ours) == ([a for a, _b, _c in dims], tuple(data))
+
+
+def test_leading_time_of_stamped_messages():
+    assert cdr.leading_time_ns(cdr.wrench_stamped(3_000_000_007, (1, 2, 3))) == 3_000_000_007
+    assert cdr.leading_time_ns(cdr.clock(42)) == 42
+    assert cdr.leading_time_ns(cdr.joint_state(2_000_000, ["a"], [1.0])) == 2_000_000
+    with pytest.raises(ValueError):
+        cdr.leading_time_ns(b"\x00\x01\x00\x00\x01")
+
+
 def test_impedance_state_bytes_equal_the_rosidl_message():
     values = {name: float(i) + 0.5 for i, name in enumerate(state_layout.IMPEDANCE_STATE_LABELS)}
     label, data = state_layout.pack(values)

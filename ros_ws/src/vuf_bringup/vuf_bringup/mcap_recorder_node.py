@@ -3,7 +3,10 @@
 Raw subscriptions (no deserialisation) with QoS that match each topic's publishers; the bag is
 a rosbag2 directory (metadata.yaml + one chunked, indexed MCAP file) written by
 `vuf_bringup.bag.BagWriter`, flushed chunk by chunk so a crash loses at most the open chunk.
-Log times are sim time (the node runs with use_sim_time, as `ros2 bag record --use-sim-time`).
+Log times are sim time, the message's own (`vuf_msgs_py.log_time`: the header stamp, the
+clock, the labelled state's t), so the bag equals the core backend's including log times;
+unstamped messages get the recorder's sim clock (use_sim_time, as `ros2 bag record
+--use-sim-time`).
 `~/stats` (std_srvs/Trigger) answers with the per-topic counts as JSON.
 
 Crash safety: chunks close by size and every `flush_interval_s` of sim time, and a wall-clock
@@ -26,7 +29,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-from vuf_msgs_py import topics
+from vuf_msgs_py import log_time, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import to_rclpy
 from vuf_msgs_py.runtime import SchedulingParams, configure_scheduling, run_node
@@ -100,9 +103,11 @@ class McapRecorderNode(Node):
 
     def _callback(self, name: str):
         clock = self.get_clock()
+        stamp_of = log_time.reader(name)
 
         def record(data: bytes) -> None:
-            self.writer.write(name, data, clock.now().nanoseconds)
+            t_ns = stamp_of(data)
+            self.writer.write(name, data, clock.now().nanoseconds if t_ns is None else t_ns)
         return record
 
     def _on_flush_timer(self) -> None:

@@ -170,23 +170,31 @@ def joint_state(t_ns: int, names: Sequence[str], position: Sequence[float] = (),
     return st.pack(CDR_LE, sec, nsec, frame, block, counts[0], *position, counts[1], *velocity, counts[2], *effort)
 
 
-_MULTI_ARRAY: Dict[tuple, Tuple[struct.Struct, bytes]] = {}
+_MULTI_ARRAY: Dict[tuple, Tuple[struct.Struct, tuple]] = {}
 
 
-def float64_multi_array(label: str, data: Sequence[float]) -> bytes:
-    """std_msgs/Float64MultiArray with one layout dimension (label, size = stride = len(data))."""
-    key = (label, len(data))
-    if key not in _MULTI_ARRAY:
-        layout = Layout()
-        layout.primitive("I", 4)  # one dimension
-        dim = layout.string(label)
-        layout.primitive("I", 4, 3)  # size, stride, then data_offset
-        layout.float64_sequence(len(data))
-        _MULTI_ARRAY[key] = (layout.compile(), dim)
-    st, dim = _MULTI_ARRAY[key]
+def float64_multi_array(dims, data: Sequence[float]) -> bytes:
+    """std_msgs/Float64MultiArray with the layout dimensions `dims`, (label, size, stride)
+    each (a string: one dimension of that label, size = stride = len(data)); data_offset 0."""
     data = _floats(data)
     n = len(data)
-    return st.pack(CDR_LE, 1, dim, n, n, 0, n, *data)
+    if isinstance(dims, str):
+        dims = ((dims, n, n),)
+    key = (tuple(dims), n)
+    if key not in _MULTI_ARRAY:
+        if len(_MULTI_ARRAY) >= _MAX_TEMPLATES:  # a stream of ever-new layouts must not grow memory
+            _MULTI_ARRAY.clear()
+        layout = Layout()
+        layout.primitive("I", 4)  # dimension count
+        head: list = [len(dims)]
+        for label, size, stride in dims:
+            head += [layout.string(label), size, stride]
+            layout.primitive("I", 4, 2)
+        layout.primitive("I", 4)  # data_offset
+        layout.float64_sequence(n)
+        _MULTI_ARRAY[key] = (layout.compile(), tuple(head))
+    st, head = _MULTI_ARRAY[key]
+    return st.pack(CDR_LE, *head, 0, n, *data)
 
 
 # Decoding: any valid CDR of these types (any frame_id, names or lengths, either byte order).
@@ -331,3 +339,27 @@ def read_joint_state(data: bytes) -> JointStateSample:
     _remember(kind, _Template(len(data), bytes(data[:4]), bytes(data[12:split]), split, rest.compile(),
                               _STAMP[r.endian], frame_id, names, counts))
     return sample
+
+
+def read_float64_multi_array(data: bytes) -> Tuple[List[str], Tuple[float, ...]]:
+    """(dimension labels, data) of std_msgs/Float64MultiArray bytes."""
+    r = Reader(data, "std_msgs/msg/Float64MultiArray")
+    count = r.uint32()
+    if count > len(data):
+        raise ValueError(f"std_msgs/msg/Float64MultiArray: {count} dimensions is longer than the message")
+    labels = []
+    for _ in range(count):
+        labels.append(r.string())
+        r.uint32()
+        r.uint32()
+    r.uint32()  # data_offset
+    return labels, r.float64_sequence()
+
+
+def leading_time_ns(data: bytes) -> int:
+    """The builtin_interfaces/Time that starts a message (a Header's stamp, a Clock's clock),
+    in ns; ValueError when the bytes are too short or not plain CDR."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        raise ValueError(f"not plain CDR with a leading time ({len(data)} bytes)")
+    sec, nsec = _STAMP["<" if data[1] == 1 else ">"].unpack_from(data, 4)
+    return sec * NS_PER_S + nsec

@@ -34,6 +34,12 @@ class TopicSpec:
     qos: QoSSpec
     publisher: str  # node that publishes it
     description: str
+    # the time a bag logs the message at (vuf_msgs_py.log_time), the same in both backends:
+    # "stamp": the builtin_interfaces/Time the message starts with (Header.stamp, Clock.clock);
+    # "state_t": the labelled state's t; "run_start": 0, for what arm_sim publishes once
+    # before its first step (latched: a recorder may get it at any later sim time);
+    # "receipt": the recorder's clock when it arrives (unstamped messages)
+    log_time: str = "stamp"
 
 
 _TOPICS: Tuple[TopicSpec, ...] = (
@@ -48,12 +54,12 @@ _TOPICS: Tuple[TopicSpec, ...] = (
     TopicSpec("/impedance/offset", "geometry_msgs/msg/Vector3Stamped", RELIABLE, "impedance_controller",
               "Cartesian offset of the commanded tool position"),
     TopicSpec("/impedance/state", "std_msgs/msg/Float64MultiArray", RELIABLE, "impedance_controller",
-              "labelled controller state (vuf_msgs_py.state_layout)"),
+              "labelled controller state (vuf_msgs_py.state_layout)", log_time="state_t"),
     TopicSpec("/reference/pose", "geometry_msgs/msg/PoseStamped", RELIABLE, "ik_pid",
               "nominal reference x_r(t) before the offset"),
     TopicSpec("/joint_torque_cmd", "sensor_msgs/msg/JointState", RELIABLE, "ik_pid",
               "joint torques in the effort field, stamped with the state they answer"),
-    TopicSpec("/robot_description", "std_msgs/msg/String", LATCHED, "arm_sim", "URDF"),
+    TopicSpec("/robot_description", "std_msgs/msg/String", LATCHED, "arm_sim", "URDF", log_time="run_start"),
     TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", RELIABLE, "all",
               "watchdogs, faults, guard activity"),
 )
