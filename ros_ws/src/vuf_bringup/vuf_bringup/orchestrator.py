@@ -13,10 +13,8 @@ second Ctrl-C or a SIGTERM during that clean-up is ignored, so it cannot leave n
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
-import random
 import signal
 import sys
 import threading
@@ -33,7 +31,8 @@ from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
 from vuf_controller.ik import solve
 from vuf_controller.reference import reference_pose
 
-from .process import NodeProcess, executable_command, isolated_env, stop_many, wait_for_nodes
+from . import domain as domains
+from .process import NodeProcess, executable_command, isolated_env, joined_env, stop_many, wait_for_nodes
 from .scenario import Scenario, _section_values
 
 STEPPED_TOPICS = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
@@ -62,6 +61,7 @@ class GraphRunResult:
     steps: int
     counts: Dict[str, int] = field(default_factory=dict)
     lost: Dict[str, int] = field(default_factory=dict)  # per topic: published but not recorded
+    domain_id: Optional[int] = None
 
 
 def initial_positions(scenario: Scenario) -> List[float]:
@@ -123,25 +123,31 @@ def write_params_files(params: Dict[str, Dict], folder: Path) -> Dict[str, Path]
 
 
 def lock_domain() -> tuple:
-    """An exclusive lock on a free ROS domain id, so parallel runs never share a graph."""
-    ids = list(range(1, 101))
-    random.shuffle(ids)
-    for domain_id in ids:
-        handle = open(f"/tmp/vuf-ros-domain-{domain_id}.lock", "w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain_id, handle
-        except OSError:
-            handle.close()
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100")
+    """(domain id, lock handle): an exclusive lock on a free ROS domain id (domain.lock_free_domain)."""
+    found = domains.lock_free_domain()
+    return found.id, found.lock
+
+
+class DomainBusy(RuntimeError):
+    """The domain to join already runs nodes of a vuf graph."""
+
+
+# s to look for another graph before joining a domain: a fresh participant sees running nodes
+# after 0-3 s (the builtin announcement period), so this is a best effort, not a guarantee
+BUSY_CHECK_S = 3.0
 
 
 class GraphRun:
     """One scenario through the real node graph."""
 
     def __init__(self, scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None,
-                 domain_id: Optional[int] = None, stall_timeout_s: float = STALL_TIMEOUT_S) -> None:
+                 domain_id: Optional[int] = None, stall_timeout_s: float = STALL_TIMEOUT_S,
+                 join: bool = False) -> None:
+        """domain_id None: a free domain of its own (locked while the run lasts). join: the
+        domain is the user's (their discovery settings are kept, and the run refuses to start
+        beside another vuf graph there)."""
         self.scenario = scenario
+        self.join = join
         self.stall_timeout_s = stall_timeout_s
         self.out_dir = Path(out_dir)
         self.bag_dir = self.out_dir / "bag"
@@ -157,7 +163,8 @@ class GraphRun:
         lock = None
         if self.domain_id is None:
             self.domain_id, lock = lock_domain()
-        env = node_environment(self.scenario, isolated_env(self.domain_id))
+        base = joined_env(self.domain_id) if self.join else isolated_env(self.domain_id)
+        env = node_environment(self.scenario, base)
         params = write_params_files(node_parameters(self.scenario, self.bag_dir), self.out_dir / "params")
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=self.domain_id)
@@ -167,13 +174,15 @@ class GraphRun:
         start = time.monotonic()
         try:
             with _signals_as_interrupt():
+                if self.join:
+                    self._refuse_busy_domain(probe, executor)
                 self._start(env, params, probe, executor, ("mcap_recorder", "impedance_controller", "ik_pid"))
                 self._start(env, params, probe, executor, ("arm_sim",))
                 self._wait_for_arm_sim(probe, executor)
                 counts = self._drain_recorder(probe, executor)
             self._stop_all()
             wall = time.monotonic() - start
-            return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts, dict(self.lost))
+            return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts, dict(self.lost), self.domain_id)
         except KeyboardInterrupt:
             with _ignoring_stop_signals():
                 stopped = self._stop_all()
@@ -188,6 +197,17 @@ class GraphRun:
                 context.try_shutdown()
                 if lock is not None:
                     lock.close()
+
+    def _refuse_busy_domain(self, probe, executor) -> None:
+        """DomainBusy if nodes of ours already run in the domain: two graphs in one domain
+        would exchange each other's messages."""
+        deadline = time.monotonic() + BUSY_CHECK_S
+        while time.monotonic() < deadline:
+            present = sorted({name for name, _ns in probe.get_node_names_and_namespaces()} & set(NODES))
+            if present:
+                raise DomainBusy(f"ROS_DOMAIN_ID {self.domain_id} already runs {', '.join(present)}: another "
+                                 f"graph is there; stop it, or choose another domain (--domain N, --isolated)")
+            executor.spin_once(timeout_sec=0.05)
 
     def _start(self, env, params, probe, executor, names) -> None:
         for name in names:

@@ -26,11 +26,20 @@ PACKAGE_OF_EXECUTABLE: Dict[str, str] = {
 
 def isolated_env(domain_id: int, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
     """An environment for one isolated graph: its own domain, discovery on localhost only."""
-    if not 0 <= domain_id <= 101:
-        raise ValueError(f"ROS_DOMAIN_ID {domain_id} out of range: expected 0..101")
+    env = joined_env(domain_id, base)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def joined_env(domain_id: int, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
+    """An environment for a graph in the user's domain: the user's discovery settings are kept
+    (localhost when none is set, DESIGN §9), so the user's own tools see the graph."""
+    from .domain import check_domain_id
+
+    check_domain_id(domain_id, "ROS_DOMAIN_ID")
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("PYTHONUNBUFFERED", "1")
     if "AMENT_PREFIX_PATH" not in env:
         env["AMENT_PREFIX_PATH"] = sys.prefix

@@ -17,6 +17,7 @@ import yaml
 from .analysis.figures import run_figures
 from .analysis.metrics import compute_metrics
 from .bag.reader import load_series
+from .domain import Domain
 from .scenario import Scenario
 
 BACKENDS = ("core", "ros")
@@ -30,19 +31,24 @@ class RunOutcome:
     bag_dir: Path
     metrics: Dict[str, Any]
     series: Dict[str, Any]
+    domain: Optional[str] = None  # the ROS domain the graph ran in (ros backend), described
 
 
 class ProgressBar:
     """A one-line progress bar on stderr in sim seconds (quiet when stderr is not a terminal,
-    except for a line every 25 %)."""
+    except for a line every 25 %). `note` (e.g. the ROS domain) goes with the first line."""
 
-    def __init__(self, label: str, total_s: float, stream=None) -> None:
+    def __init__(self, label: str, total_s: float, stream=None, note: str = "") -> None:
         self.label, self.total, self.stream = label, max(total_s, 1e-9), stream or sys.stderr
+        self.note = note
         self.start = time.monotonic()
         self.tty = getattr(self.stream, "isatty", lambda: False)()
         self._quarter = -1
 
     def __call__(self, sim_s: float) -> None:
+        if self.note:
+            self.stream.write(f"{self.label}: {self.note}\n")
+            self.note = ""
         frac = min(1.0, max(0.0, sim_s / self.total))
         wall = time.monotonic() - self.start
         rtf = sim_s / wall if wall > 0 else 0.0
@@ -69,7 +75,9 @@ def prepare_out_dir(out_dir: Path, overwrite: bool) -> Path:
 
 
 def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: bool = False,
-                 progress: Optional[Callable[[float], None]] = None, figures: bool = True) -> RunOutcome:
+                 progress: Optional[Callable[[float], None]] = None, figures: bool = True,
+                 domain: Optional[Domain] = None) -> RunOutcome:
+    """domain (ros backend): the ROS domain to run the graph in (None: a free one of its own)."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: expected one of {list(BACKENDS)}")
     out_dir = prepare_out_dir(out_dir, overwrite)
@@ -81,14 +89,20 @@ def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: boo
     else:
         from .orchestrator import GraphRun
 
-        result = GraphRun(scenario, out_dir, progress).run()
+        if domain is None:
+            result = GraphRun(scenario, out_dir, progress).run()
+        else:
+            result = GraphRun(scenario, out_dir, progress, domain_id=domain.id, join=not domain.isolated).run()
     series = load_series(result.bag_dir)
     metrics = run_metrics(scenario, backend, series, result.wall_time_s)
     metrics["recorder_lost"] = dict(getattr(result, "lost", {}) or {})
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if figures:
         run_figures(series, scenario.task.f_r, scenario.name, scenario.controller.strategy, out_dir)
-    return RunOutcome(scenario, backend, out_dir, result.bag_dir, metrics, series)
+    where = None
+    if backend == "ros":
+        where = domain.describe() if domain is not None else f"ROS_DOMAIN_ID {result.domain_id} (a free one)"
+    return RunOutcome(scenario, backend, out_dir, result.bag_dir, metrics, series, where)
 
 
 def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_time_s: float) -> Dict[str, Any]:
@@ -113,6 +127,7 @@ def summary(outcome: RunOutcome) -> str:
              f"  max |error| (t>c+2s)  {num(f['max_abs_error_N'], ' N')}",
              f"  overshoot             {num(f['overshoot_N'], ' N')}",
              f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}', 'never')}",
+             *([f"  domain   {outcome.domain}"] if outcome.domain else []),
              f"  recorder {'lost ' + str(m['recorder_lost']) if m.get('recorder_lost') else 'lost nothing'}",
              f"  bag      {outcome.bag_dir}",
              f"  metrics  {outcome.out_dir / 'metrics.json'}",

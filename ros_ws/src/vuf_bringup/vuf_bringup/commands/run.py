@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .. import domain as domains
 from .. import scenario as scenarios
 from ..runner import BACKENDS, ProgressBar, run_scenario, summary
 
@@ -23,13 +24,26 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", choices=("constant", "vuf_mraic", "ftsmc"),
                         help="impedance strategy (default: the scenario's)")
     parser.add_argument("--out", type=Path, help="output directory (default out/<scenario>-<strategy>-<backend>)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--domain", type=int, metavar="N",
+                       help="ROS_DOMAIN_ID of the graph (default: the environment's ROS_DOMAIN_ID, else 0, as ROS)")
+    where.add_argument("--isolated", action="store_true",
+                       help="run the graph in a free ROS domain of its own (tests, parallel runs); printed at start")
     parser.set_defaults(func=main)
 
 
 def main(args) -> int:
     scenario = scenarios.load(args.scenario, args.overrides, strategy=args.strategy, duration=args.duration)
     out = args.out or Path("out") / f"{scenario.name}-{scenario.controller.strategy}-{args.backend}"
-    bar = ProgressBar(f"{scenario.name}/{scenario.controller.strategy}/{args.backend}", scenario.run.duration)
-    outcome = run_scenario(scenario, args.backend, out, overwrite=args.overwrite, progress=bar)
+    where = domains.choose(args.domain, args.isolated) if args.backend == "ros" else None
+    note = f"node graph in {where.describe()}" if where else "core backend (no ROS graph)"
+    bar = ProgressBar(f"{scenario.name}/{scenario.controller.strategy}/{args.backend}", scenario.run.duration,
+                      note=note)
+    bar(0.0)  # the domain, before the nodes start: a second terminal can join at once
+    try:
+        outcome = run_scenario(scenario, args.backend, out, overwrite=args.overwrite, progress=bar, domain=where)
+    finally:
+        if where is not None:
+            where.release()
     print(summary(outcome))
     return 0
