@@ -1,4 +1,4 @@
-"""The `vuf` command line: run, compare, paper, sweep; topic, node, param and bag verbs.
+"""The `vuf` command line: run, compare, paper, sweep; topic, node, param, service, interface and bag verbs.
 
 Each verb group lives in its own module under `vuf_bringup.commands` and registers its
 subcommands here; the topic/node/param/bag verbs mirror ros2cli's verbs, flags and output
@@ -18,8 +18,10 @@ VERBS = (
     ("compare", "compare", "run one scenario with several strategies and overlay the results"),
     ("paper", "paper", "reproduce the paper's Section 5 (plane, incline, sine)"),
     ("sweep", "sweep", "run a scenario over a grid of parameter values"),
-    ("topic", "topic", "list, echo and measure topics (like ros2 topic)"),
-    ("node", "node", "list nodes (like ros2 node)"),
+    ("topic", "topic", "list, echo, measure and inspect topics (like ros2 topic)"),
+    ("node", "node", "list nodes and show what one offers (like ros2 node)"),
+    ("service", "service", "list and call services (like ros2 service)"),
+    ("interface", "interface", "show message and service definitions (like ros2 interface)"),
     ("param", "param", "list, get, set, dump and load parameters (like ros2 param)"),
     ("bag", "bag", "info, play, plot, metrics and recover bags (like ros2 bag)"),
     ("docs", "docs", "regenerate docs/parameters.md from the parameter declarations"),

@@ -83,6 +83,7 @@ class CliNode:
                                       enable_rosout=False, use_global_arguments=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.created = time.monotonic()
 
     def __enter__(self) -> "CliNode":
         return self
@@ -126,6 +127,24 @@ class CliNode:
                 return False
             self.spin_once(0.05)
         return False
+
+    def spin_until_stable(self, read: Callable[[], Any], settle: float = 1.0,
+                          minimum: float = DEFAULT_SPIN_TIME, timeout: float = 3 * DEFAULT_SPIN_TIME) -> Any:
+        """`read()` once this node has spun `minimum` s (measured from its creation) and the
+        value has not changed for `settle` s, or after `timeout` s. Without a daemon the graph
+        arrives participant by participant (2.6 s for the fifth on a loaded machine), and a
+        node's endpoints after the node itself: an info verb must not answer from half of it."""
+        start = time.monotonic()
+        value, last_change = read(), start
+        while self.ok() and time.monotonic() - start < timeout:
+            now = time.monotonic()
+            if now - self.created >= minimum and now - last_change >= settle:
+                break
+            self.spin_once(0.05)
+            new = read()
+            if new != value:
+                value, last_change = new, time.monotonic()
+        return value
 
     # --- graph ---------------------------------------------------------------------------
     def node_names(self, include_hidden: bool = False) -> List[str]:

@@ -1,7 +1,9 @@
-"""ROS messages as ordered dicts, YAML and CSV, the way `ros2 topic echo` prints them.
+"""ROS messages as ordered dicts, YAML and CSV, the way `ros2 topic echo` prints them, and
+messages filled from YAML values, the way `ros2 service call` fills a request.
 
 rosidl_runtime_py is not installable from PyPI, so this reimplements its `message_to_yaml`,
-`message_to_ordereddict` and `message_to_csv` (rosidl_runtime_py/convert.py) on the generated
+`message_to_ordereddict`, `message_to_csv` (rosidl_runtime_py/convert.py) and
+`set_message_fields` (set_message.py) on the generated
 classes' own introspection (``get_fields_and_field_types`` and ``SLOT_TYPES``): block style by
 default, fields in .msg order, strings/arrays truncated to ``truncate_length`` with ``...``.
 No rclpy import: works on any generated message class.
@@ -195,3 +197,55 @@ def value_to_text(value: Any, *, truncate_length: Optional[int] = None, no_arr: 
                                no_str=no_str, flow_style=flow_style)
     converted = convert_value(value, truncate_length=truncate_length, no_str=no_str)
     return f"{converted}\n"
+
+
+def _element_class(field_type: Any) -> Optional[type]:
+    """The message class of the elements of an array/sequence field of messages, else None."""
+    d = _rosidl_definition
+    if d is None or not isinstance(field_type, d.AbstractNestedType):
+        return None
+    value_type = field_type.value_type
+    if not isinstance(value_type, d.NamespacedType):
+        return None
+    import importlib
+
+    return getattr(importlib.import_module(".".join(value_type.namespaces)), value_type.name)
+
+
+def set_message_fields(msg: Any, values: Any) -> None:
+    """Fill `msg` from `values`, a dict of field name -> value (nested dicts fill sub-messages,
+    lists fill arrays, of messages too), converting each value to the field's Python type.
+    AttributeError names an unknown field; TypeError/ValueError a value of the wrong kind."""
+    if not isinstance(values, dict):
+        raise TypeError(f"Value '{values}' is expected to be a dictionary but is a {type(values).__name__}")
+    slots = dict(zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES))
+    for name, value in values.items():
+        current = getattr(msg, name)  # AttributeError: '<Type>' object has no attribute '<name>'
+        setattr(msg, name, _field_value(current, slots[name], value))
+
+
+def _field_value(current: Any, field_type: Any, value: Any) -> Any:
+    if isinstance(current, array.array):
+        return array.array(current.typecode, value)
+    if _NUMPY_ARRAY and isinstance(current, _NUMPY_ARRAY):
+        import numpy as np
+
+        return np.array(value, dtype=current.dtype)
+    element = _element_class(field_type)
+    if element is not None:
+        if not isinstance(value, (list, tuple)):
+            raise TypeError(f"Value '{value}' is expected to be a list but is a {type(value).__name__}")
+        items = []
+        for item in value:
+            sub = element()
+            set_message_fields(sub, item)
+            items.append(sub)
+        return items
+    if type(value) is type(current):
+        return value
+    try:  # float(5), str(...), ...; a message or list from a value of another kind fails here
+        return type(current)(value)
+    except TypeError:
+        sub = type(current)()
+        set_message_fields(sub, value)  # TypeError unless `value` is a dict of its fields
+        return sub

@@ -1,9 +1,11 @@
-"""`vuf topic list|echo|hz`: ros2topic's verbs, flags and output, without ros2cli.
+"""`vuf topic list|echo|hz|info`: ros2topic's verbs, flags and output, without ros2cli.
 
 list: one topic a line (``/clock [rosgraph_msgs/msg/Clock]`` with -t). echo: one YAML document
-per message, each followed by ``---``, subscribing with QoS adapted to the publishers' offer.
-hz: every second ``average rate: 49.998`` and ``\\tmin: 0.019s max: 0.021s std dev: 0.00041s
-window: 50``.
+per message, each followed by ``---``, subscribing with QoS adapted to the publishers' offer;
+it waits for a publisher as long as ros2 does (forever) unless --timeout is given. hz: every
+second ``average rate: 49.998`` and ``\\tmin: 0.019s max: 0.021s std dev: 0.00041s
+window: 50``. info: ``Type: ...``, ``Publisher count: N``, ``Subscription count: N`` (with -v
+each endpoint as rclpy's TopicEndpointInfo prints it, blank lines between).
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ from ..msg_yaml import (check_field_path, message_to_csv, parse_field_path, sele
 
 DEFAULT_TRUNCATE_LENGTH = 128  # ros2 topic echo's
 DEFAULT_WINDOW_SIZE = 10000  # ros2 topic hz's
-ECHO_TOPIC_TIMEOUT = 5.0  # s to wait for a publisher (ros2cli relies on its daemon instead)
+INFO_TOPIC_TIMEOUT = 5.0  # s for the topic to appear (ros2cli asks its daemon instead)
 
 
 def _non_negative_int(text: str) -> int:
@@ -72,9 +74,19 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help="Print collections in the flow style (not available with csv format)")
     p.add_argument("--no-lost-messages", action="store_true", help="Don't report when a message is lost")
     p.add_argument("--once", action="store_true", help="Print the first message received and then exit.")
-    p.add_argument("--timeout", type=float, default=ECHO_TOPIC_TIMEOUT,
-                   help="Seconds to wait for the topic to be published (default %(default)s)")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="Seconds to wait for the topic to be published (default: forever, as ros2)")
     p.set_defaults(func=topic_echo)
+
+    p = sub.add_parser("info", help="Print information about a topic")
+    p.add_argument("topic_name", help="Name of the ROS topic to get info (e.g. '/chatter')")
+    p.add_argument("--verbose", "-v", action="store_true",
+                   help="Prints detailed information like the node name, node namespace, topic type, "
+                        "topic type hash, GUID, and QoS Profile of the publishers and subscribers to "
+                        "this topic")
+    p.add_argument("--timeout", type=float, default=INFO_TOPIC_TIMEOUT,
+                   help="Seconds to wait for the topic to appear in the graph (default %(default)s)")
+    p.set_defaults(func=topic_info)
 
     p = sub.add_parser("hz", help="Print the average receiving rate to screen")
     p.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
@@ -123,6 +135,46 @@ def topic_list(args: argparse.Namespace) -> int:
     else:
         for name, types in topics:
             print(f"{name} [{', '.join(types)}]" if args.show_types else name)
+    return 0
+
+
+def topic_info_text(topic_types: List[str], publishers: List[Any], subscriptions: List[Any],
+                    verbose: bool) -> str:
+    """`ros2 topic info [-v]`'s text: one type prints bare, several as a list."""
+    end = "\n\n" if verbose else "\n"
+    type_text = topic_types[0] if len(topic_types) == 1 else topic_types
+    out = f"Type: {type_text}{end}Publisher count: {len(publishers)}{end}"
+    if verbose:
+        out += "".join(f"{info}{end}" for info in publishers)
+    out += f"Subscription count: {len(subscriptions)}{end}"
+    if verbose:
+        out += "".join(f"{info}{end}" for info in subscriptions)
+    return out
+
+
+@verb
+def topic_info(args: argparse.Namespace) -> int:
+    with CliNode() as cli:
+        topic = args.topic_name
+
+        def types() -> Optional[List[str]]:
+            return dict(cli.topic_names_and_types(include_hidden=True)).get(topic)
+
+        if not cli.spin_until(lambda: types() is not None, args.timeout):
+            raise CliError(f"Unknown topic '{topic}'")
+
+        def endpoints():
+            return (types(), cli.node.get_publishers_info_by_topic(topic),
+                    cli.node.get_subscriptions_info_by_topic(topic))
+
+        # settle on the endpoints' identity (GIDs), not on their text
+        def key():
+            found, pubs, subs = endpoints()
+            return found, sorted(bytes(p.endpoint_gid) for p in pubs), sorted(bytes(s.endpoint_gid) for s in subs)
+
+        cli.spin_until_stable(key)
+        found, pubs, subs = endpoints()
+    print(topic_info_text(found or [], pubs, subs, args.verbose), end="")
     return 0
 
 
