@@ -1,20 +1,26 @@
 """The real graph in lockstep (arm_sim, impedance_controller, ik_pid): a contact force above
 f_max latches a fault at that very sample, Δx retracts along −x at retract_speed (sim time)
 until the tool is off the surface, /diagnostics says FAULT; the fault stays latched with the
-force gone until ~/reset (std_srvs/Trigger) clears it, and the controller then presses again."""
+force gone, and through every parameter change (f_max, then d: issue 16), until ~/reset
+(std_srvs/Trigger, called with `vuf service call`) clears it; the controller then presses again.
+Latching and clearing are in the node's log (ERROR, INFO) with the reason."""
 import math
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import Trigger
 
 from vuf_msgs_py import messages, state_layout, topics
 from vuf_msgs_py.qos import qos_for
 
 F_MAX = 3.0  # N, below f_r = 5 N: the first approach trips it
+VUF = str(Path(sys.executable).with_name("vuf"))
 SPEED, DISTANCE = 0.05, 0.02  # retract_speed, retract_distance defaults
 CONTACT = 0.05  # N, controller contact_force default
 
@@ -40,7 +46,7 @@ def test_force_above_f_max_retracts_and_latches_until_reset(launch, ros_probe):
                              lambda m: diags.extend((messages.seconds(messages.stamp_ns(m.header.stamp)), s)
                                                     for s in m.status if s.name == "impedance_controller"),
                              qos_for(topics.DIAGNOSTICS))
-    launch.start("impedance_controller", "-p", "use_sim_time:=true", "-p", "strategy:=constant", "-p", "d:=40.0",
+    controller = launch.start("impedance_controller", "-p", "use_sim_time:=true", "-p", "strategy:=constant", "-p", "d:=40.0",
                  "-p", f"f_max:={F_MAX}",
                  "-p", "wait_for_matches:=['/impedance/offset=1', '/impedance/state=1', '/diagnostics=1']")
     launch.start("ik_pid", "-p", "use_sim_time:=true")
@@ -68,23 +74,39 @@ def test_force_above_f_max_retracts_and_latches_until_reset(launch, ros_probe):
     assert "FAULT latched" in errors[0][1].message and f"f_max {F_MAX:g} N" in errors[0][1].message
     assert len(errors) >= 2, "repeated every 1 s of sim time while latched"
 
-    # Live: a bad f_max is refused naming it; a good one is taken. Then ~/reset clears the fault.
+    log = controller.stderr_tail(200)
+    assert "[ERROR]" in log and f"force fault latched: force" in log and f"> f_max {F_MAX:g} N" in log, log
+
+    # Live: a bad f_max is refused naming it; a good one is taken; a gain change follows. The
+    # fault stays latched through all of them (a change of d cleared it before issue 16).
     params = AsyncParameterClient(node, "impedance_controller")
     _spin_until(executor, params.services_are_ready, 20.0, "parameter services")
     refused = _call(executor, params.set_parameters([Parameter("f_max", value=-1.0)]), "set f_max")
     assert not refused.results[0].successful and "f_max" in refused.results[0].reason
     ok = _call(executor, params.set_parameters([Parameter("f_max", value=20.0)]), "set f_max")
     assert ok.results[0].successful, ok.results[0].reason
-    client = node.create_client(Trigger, "/impedance_controller/reset")
-    _spin_until(executor, lambda: client.service_is_ready(), 20.0, "~/reset")
-    reply = _call(executor, client.call_async(Trigger.Request()), "~/reset")
-    assert reply.success and "fault cleared" in reply.message, reply.message
-    at_reply = states[-1]["t"]
+    ok = _call(executor, params.set_parameters([Parameter("d", value=61.0)]), "set d")
+    assert ok.results[0].successful, ok.results[0].reason
+    at_change = states[-1]["t"]
+    _spin_until(executor, lambda: states[-1]["t"] > at_change + 0.5, 30.0, "0.5 s of sim time after the changes")
+    assert all(s["fault"] == 1.0 for s in states[first:]), "a parameter change cleared the latched fault"
+    assert max(s["f"] for s in states if s["t"] > at_change) <= CONTACT, "still retracted"
+    assert "the force fault stays latched until ~/reset" in controller.stderr_tail(200)
+    env = dict(os.environ)
+    reset = subprocess.run([VUF, "service", "call", "/impedance_controller/reset", "std_srvs/srv/Trigger"],
+                           env=env, capture_output=True, text=True, timeout=60)
+    assert reset.returncode == 0, reset.stderr
+    assert "std_srvs.srv.Trigger_Response(success=True, message='fault cleared (was: force " in reset.stdout
+    # the probe did not spin while the CLI ran: the first state after the reset is the first unfaulted one
+    _spin_until(executor, lambda: states[-1]["fault"] == 0.0, 30.0, "the first state after the reset")
+    at_reply = states[-1]["t"] - 0.004
     _spin_until(executor, lambda: states[-1]["t"] > at_reply + 2.0, 30.0, "2 s of sim time after the reset")
     after = [s for s in states if s["t"] > at_reply + 0.004]
     assert all(s["fault"] == 0.0 for s in after)
     assert max(s["f"] for s in after) > F_MAX, "pressing again (f_max is 20 N now)"
     assert abs(after[-1]["f"] - 5.0) < 0.5, after[-1]["f"]
     assert any(s.level == bytes([0]) and s.message.startswith("~/reset: fault cleared") for _t, s in diags)
+    log = controller.stderr_tail(400)
+    assert "[INFO]" in log and "force fault cleared by ~/reset (was: force" in log, log
     for s in states:
         assert all(math.isfinite(v) for v in s.values())

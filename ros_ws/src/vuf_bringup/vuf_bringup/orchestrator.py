@@ -133,8 +133,8 @@ class DomainBusy(RuntimeError):
 
 
 # s to look for another graph before joining a domain: a fresh participant sees running nodes
-# after 0-3 s (the builtin announcement period), so this is a best effort, not a guarantee
-BUSY_CHECK_S = 3.0
+# after 0-3 s (2.6 s for the fifth of a graph, measured on a loaded machine): a best effort
+BUSY_CHECK_S = 4.0
 
 
 class GraphRun:
