@@ -10,7 +10,8 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
     && rm -rf /var/lib/apt/lists/*
 # Not packaged by apt for Jazzy: bag libraries and the fuzzy oracle used by tests and benchmarks.
 RUN pip3 install --no-cache-dir --break-system-packages \
-        mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 scikit-fuzzy==0.5.0 networkx==3.6.1
+        mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 scikit-fuzzy==0.5.0 networkx==3.6.1 \
+        foxglove-sdk==0.30.3 websockets==17.4
 
 WORKDIR /ws
 COPY ros_ws/src /ws/src

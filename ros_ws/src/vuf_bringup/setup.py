@@ -78,6 +78,7 @@ setup(
     entry_points={
         "console_scripts": [
             'mcap_recorder = vuf_bringup.mcap_recorder_node:main',
+            'foxglove_bridge = vuf_bringup.foxglove_bridge_node:main',
             'vuf = vuf_bringup.cli:main'
         ],
     },

@@ -11,6 +11,7 @@ NODE_MODULES = (
     ("impedance_controller", "vuf_controller", "vuf_controller.impedance_controller_node"),
     ("ik_pid", "vuf_controller", "vuf_controller.ik_pid_node"),
     ("mcap_recorder", "vuf_bringup", "vuf_bringup.mcap_recorder_node"),
+    ("foxglove_bridge", "vuf_bringup", "vuf_bringup.foxglove_bridge_node"),
 )
 
 HEADER = """# Node parameters

@@ -142,12 +142,16 @@ class GraphRun:
 
     def __init__(self, scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None,
                  domain_id: Optional[int] = None, stall_timeout_s: float = STALL_TIMEOUT_S,
-                 join: bool = False) -> None:
+                 join: bool = False, foxglove_port: Optional[int] = None) -> None:
         """domain_id None: a free domain of its own (locked while the run lasts). join: the
         domain is the user's (their discovery settings are kept, and the run refuses to start
-        beside another vuf graph there)."""
+        beside another vuf graph there). foxglove_port: serve the running graph to Foxglove
+        on that port (foxglove_bridge, started once arm_sim steps: its subscriptions must not
+        count among the matches arm_sim waits for)."""
         self.scenario = scenario
         self.join = join
+        self.foxglove_port = foxglove_port
+        self._env: Dict[str, str] = {}
         self.stall_timeout_s = stall_timeout_s
         self.out_dir = Path(out_dir)
         self.bag_dir = self.out_dir / "bag"
@@ -164,7 +168,7 @@ class GraphRun:
         if self.domain_id is None:
             self.domain_id, lock = lock_domain()
         base = joined_env(self.domain_id) if self.join else isolated_env(self.domain_id)
-        env = node_environment(self.scenario, base)
+        env = self._env = node_environment(self.scenario, base)
         params = write_params_files(node_parameters(self.scenario, self.bag_dir), self.out_dir / "params")
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=self.domain_id)
@@ -215,6 +219,12 @@ class GraphRun:
             self.processes[name] = NodeProcess(name, cmd, env)
         wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()))
 
+    def _start_foxglove(self) -> None:
+        cmd = executable_command("foxglove_bridge") + ["--ros-args", "-p", f"port:={self.foxglove_port}"]
+        self.processes["foxglove_bridge"] = NodeProcess("foxglove_bridge", cmd, self._env)
+        print(f"foxglove: serving the graph at ws://127.0.0.1:{self.foxglove_port} (Foxglove: Open connection, "
+              f"Foxglove WebSocket; layout docs/foxglove/vuf-force.json)", file=sys.stderr, flush=True)
+
     def _check_alive(self, allow_finished: str = "") -> None:
         for name, proc in self.processes.items():
             code = proc.poll()
@@ -241,6 +251,8 @@ class GraphRun:
             executor.spin_once(timeout_sec=0.05)
             if latest[0] != seen:
                 seen, moved_at = latest[0], time.monotonic()
+                if self.foxglove_port is not None and "foxglove_bridge" not in self.processes:
+                    self._start_foxglove()
             elif time.monotonic() - moved_at > self.stall_timeout_s:  # arm_sim alone bounds each step
                 raise RunStalled(f"sim time stood at {seen:.3f} s for {self.stall_timeout_s:g} s of wall time while "
                                  f"arm_sim ran; stopping the nodes (bag so far: {self.bag_dir})")

@@ -21,6 +21,7 @@ PACKAGE_OF_EXECUTABLE: Dict[str, str] = {
     "impedance_controller": "vuf_controller",
     "ik_pid": "vuf_controller",
     "mcap_recorder": "vuf_bringup",
+    "foxglove_bridge": "vuf_bringup",
 }
 
 

@@ -76,8 +76,9 @@ def prepare_out_dir(out_dir: Path, overwrite: bool) -> Path:
 
 def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: bool = False,
                  progress: Optional[Callable[[float], None]] = None, figures: bool = True,
-                 domain: Optional[Domain] = None) -> RunOutcome:
-    """domain (ros backend): the ROS domain to run the graph in (None: a free one of its own)."""
+                 domain: Optional[Domain] = None, foxglove_port: Optional[int] = None) -> RunOutcome:
+    """domain (ros backend): the ROS domain to run the graph in (None: a free one of its own);
+    foxglove_port: serve the running graph to Foxglove on it."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: expected one of {list(BACKENDS)}")
     out_dir = prepare_out_dir(out_dir, overwrite)
@@ -89,10 +90,8 @@ def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: boo
     else:
         from .orchestrator import GraphRun
 
-        if domain is None:
-            result = GraphRun(scenario, out_dir, progress).run()
-        else:
-            result = GraphRun(scenario, out_dir, progress, domain_id=domain.id, join=not domain.isolated).run()
+        where = {} if domain is None else {"domain_id": domain.id, "join": not domain.isolated}
+        result = GraphRun(scenario, out_dir, progress, foxglove_port=foxglove_port, **where).run()
     series = load_series(result.bag_dir)
     metrics = run_metrics(scenario, backend, series, result.wall_time_s)
     metrics["recorder_lost"] = dict(getattr(result, "lost", {}) or {})

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from .. import domain as domains
 from .. import scenario as scenarios
+from ..foxglove_bridge_node import DEFAULT_PORT
 from ..runner import BACKENDS, ProgressBar, run_scenario, summary
 
 
@@ -29,19 +30,40 @@ def register(parser: argparse.ArgumentParser) -> None:
                        help="ROS_DOMAIN_ID of the graph (default: the environment's ROS_DOMAIN_ID, else 0, as ROS)")
     where.add_argument("--isolated", action="store_true",
                        help="run the graph in a free ROS domain of its own (tests, parallel runs); printed at start")
+    parser.add_argument("--foxglove", nargs="?", type=int, const=DEFAULT_PORT, metavar="PORT",
+                        help=f"serve the running graph live to Foxglove over its WebSocket protocol "
+                             f"(default port {DEFAULT_PORT}; ros backend)")
     parser.set_defaults(func=main)
+
+
+def check_port_free(port: int) -> None:
+    """ValueError naming the port when it is out of range or taken (before any node starts)."""
+    import socket
+
+    if not 0 < port < 65536:
+        raise ValueError(f"--foxglove {port}: expected a TCP port in 1..65535")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise ValueError(f"--foxglove {port}: the port is taken ({exc.strerror}); choose another") from None
 
 
 def main(args) -> int:
     scenario = scenarios.load(args.scenario, args.overrides, strategy=args.strategy, duration=args.duration)
     out = args.out or Path("out") / f"{scenario.name}-{scenario.controller.strategy}-{args.backend}"
+    if args.foxglove is not None:
+        if args.backend != "ros":
+            raise ValueError("--foxglove serves the node graph: it needs --backend ros")
+        check_port_free(args.foxglove)
     where = domains.choose(args.domain, args.isolated) if args.backend == "ros" else None
     note = f"node graph in {where.describe()}" if where else "core backend (no ROS graph)"
     bar = ProgressBar(f"{scenario.name}/{scenario.controller.strategy}/{args.backend}", scenario.run.duration,
                       note=note)
     bar(0.0)  # the domain, before the nodes start: a second terminal can join at once
     try:
-        outcome = run_scenario(scenario, args.backend, out, overwrite=args.overwrite, progress=bar, domain=where)
+        outcome = run_scenario(scenario, args.backend, out, overwrite=args.overwrite, progress=bar, domain=where,
+                               foxglove_port=args.foxglove)
     finally:
         if where is not None:
             where.release()
