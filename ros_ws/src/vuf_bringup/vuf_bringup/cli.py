@@ -24,7 +24,7 @@ VERBS = (
     ("interface", "interface", "show message and service definitions (like ros2 interface)"),
     ("param", "param", "list, get, set, dump and load parameters (like ros2 param)"),
     ("bag", "bag", "info, play, plot, metrics and recover bags (like ros2 bag)"),
-    ("docs", "docs", "regenerate docs/parameters.md from the parameter declarations"),
+    ("docs", "docs", "regenerate docs/parameters.md and the Foxglove layout docs/foxglove/vuf-force.json"),
 )
 
 
