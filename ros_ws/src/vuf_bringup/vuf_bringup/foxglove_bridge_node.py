@@ -32,7 +32,8 @@ from vuf_msgs_py.topics import message_class
 
 from vuf_controller.safety import refuse_unknown_parameters
 
-DEFAULT_PORT = 8765  # Foxglove's default WebSocket port
+from .foxglove_layout import DEFAULT_PORT
+
 TIME_EVERY_NS = 20_000_000  # sim time between the app-clock updates the server broadcasts
 
 

@@ -20,6 +20,7 @@ from vuf_msgs_py import topics
 from vuf_msgs_py.state_layout import IMPEDANCE_STATE_LABELS
 
 PATH = Path("docs/foxglove/vuf-force.json")
+DEFAULT_PORT = 8765  # Foxglove's default WebSocket port: foxglove_bridge's and `vuf run --foxglove`'s
 
 
 def state_path(label: str) -> str:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from .. import domain as domains
 from .. import scenario as scenarios
-from ..foxglove_bridge_node import DEFAULT_PORT
+from ..foxglove_layout import DEFAULT_PORT  # not the bridge module: it imports rclpy (1.7 s on a loaded machine)
 from ..runner import BACKENDS, ProgressBar, run_scenario, summary
 
 
