@@ -12,7 +12,8 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
 # the sweep engine (Dask) and tuner (Optuna) of vuf sweep / vuf tune (pins as in requirements.lock).
 RUN pip3 install --no-cache-dir --break-system-packages \
         mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 scikit-fuzzy==0.5.0 networkx==3.6.1 \
-        dask==2026.11.0 distributed==2026.11.0 optuna==5.1.0
+        dask==2026.11.0 distributed==2026.11.0 optuna==5.1.0 \
+        foxglove-sdk==0.30.3 websockets==17.4
 
 WORKDIR /ws
 COPY ros_ws/src /ws/src

@@ -19,10 +19,15 @@ def test_paper_writes_the_report_figures_and_metrics(tmp_path):
                           timeout=600)
     assert proc.returncode in (0, 1), proc.stderr[-2000:]  # 1: claims fail on runs this short
     keys = [r.key for r in paper_runs()]
-    assert len(re.findall(r"^\[\s*\d+/11\] ", proc.stdout, re.M)) == len(keys) == 11, proc.stdout  # progress
+    n = len(keys)
+    assert n == 21  # Section 5's 11 runs and issue 13's ablation
+    assert len(re.findall(rf"^\[\s*\d+/{n}\] ", proc.stdout, re.M)) == n, proc.stdout  # progress
     report = (out / "report.md").read_text()
     claims = re.findall(r"^- \*\*(PASS|FAIL)\*\* (.+)$", report, re.M)
-    assert len(claims) == 7, report
+    assert len(claims) == 9, report
+    kinds = re.findall(r"^- \*\*(?:PASS|FAIL)\*\* .+ \*\((.+)\)\*$", report, re.M)
+    assert len(kinds) == 9 and any(k.startswith("calibrated") for k in kinds), kinds  # each claim says whose it is
+    assert "## Ablation" in report and "| MRAC only |" in report and "| variable universe only |" in report
     assert sum(v == "PASS" for v, _ in claims) == proc.stdout.count("PASS  ")
     for key in keys:
         assert f"| {key} |" in report

@@ -1,4 +1,4 @@
-"""The `vuf` command line: run, compare, paper, sweep, map, tune; topic, node, param and bag verbs.
+"""The `vuf` command line: run, compare, paper, sweep, map, tune; topic, node, param, service, interface and bag verbs.
 
 Each verb group lives in its own module under `vuf_bringup.commands` and registers its
 subcommands here; the topic/node/param/bag verbs mirror ros2cli's verbs, flags and output
@@ -20,11 +20,13 @@ VERBS = (
     ("sweep", "sweep", "run scenarios over a grid of parameter values (Dask), resumable, with maps"),
     ("map", "map", "heatmaps of a sweep's metrics over two grid keys, strategies side by side"),
     ("tune", "tune", "tune scenario parameters with Optuna on the sweep engine"),
-    ("topic", "topic", "list, echo and measure topics (like ros2 topic)"),
-    ("node", "node", "list nodes (like ros2 node)"),
+    ("topic", "topic", "list, echo, measure and inspect topics (like ros2 topic)"),
+    ("node", "node", "list nodes and show what one offers (like ros2 node)"),
+    ("service", "service", "list and call services (like ros2 service)"),
+    ("interface", "interface", "show message and service definitions (like ros2 interface)"),
     ("param", "param", "list, get, set, dump and load parameters (like ros2 param)"),
     ("bag", "bag", "info, play, plot, metrics and recover bags (like ros2 bag)"),
-    ("docs", "docs", "regenerate docs/parameters.md from the parameter declarations"),
+    ("docs", "docs", "regenerate docs/parameters.md and the Foxglove layout docs/foxglove/vuf-force.json"),
 )
 
 

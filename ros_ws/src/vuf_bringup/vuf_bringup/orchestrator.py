@@ -13,10 +13,8 @@ second Ctrl-C or a SIGTERM during that clean-up is ignored, so it cannot leave n
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
-import random
 import signal
 import sys
 import threading
@@ -33,7 +31,8 @@ from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
 from vuf_controller.ik import solve
 from vuf_controller.reference import reference_pose
 
-from .process import NodeProcess, executable_command, isolated_env, stop_many, wait_for_nodes
+from . import domain as domains
+from .process import NodeProcess, executable_command, isolated_env, joined_env, stop_many, wait_for_nodes
 from .scenario import Scenario, _section_values
 
 STEPPED_TOPICS = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
@@ -62,6 +61,7 @@ class GraphRunResult:
     steps: int
     counts: Dict[str, int] = field(default_factory=dict)
     lost: Dict[str, int] = field(default_factory=dict)  # per topic: published but not recorded
+    domain_id: Optional[int] = None
 
 
 def initial_positions(scenario: Scenario) -> List[float]:
@@ -123,25 +123,35 @@ def write_params_files(params: Dict[str, Dict], folder: Path) -> Dict[str, Path]
 
 
 def lock_domain() -> tuple:
-    """An exclusive lock on a free ROS domain id, so parallel runs never share a graph."""
-    ids = list(range(1, 101))
-    random.shuffle(ids)
-    for domain_id in ids:
-        handle = open(f"/tmp/vuf-ros-domain-{domain_id}.lock", "w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain_id, handle
-        except OSError:
-            handle.close()
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100")
+    """(domain id, lock handle): an exclusive lock on a free ROS domain id (domain.lock_free_domain)."""
+    found = domains.lock_free_domain()
+    return found.id, found.lock
+
+
+class DomainBusy(RuntimeError):
+    """The domain to join already runs nodes of a vuf graph."""
+
+
+# s to look for another graph before joining a domain: a fresh participant sees running nodes
+# after 0-3 s (2.6 s for the fifth of a graph, measured on a loaded machine): a best effort
+BUSY_CHECK_S = 4.0
 
 
 class GraphRun:
     """One scenario through the real node graph."""
 
     def __init__(self, scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None,
-                 domain_id: Optional[int] = None, stall_timeout_s: float = STALL_TIMEOUT_S) -> None:
+                 domain_id: Optional[int] = None, stall_timeout_s: float = STALL_TIMEOUT_S,
+                 join: bool = False, foxglove_port: Optional[int] = None) -> None:
+        """domain_id None: a free domain of its own (locked while the run lasts). join: the
+        domain is the user's (their discovery settings are kept, and the run refuses to start
+        beside another vuf graph there). foxglove_port: serve the running graph to Foxglove
+        on that port (foxglove_bridge, started once arm_sim steps: its subscriptions must not
+        count among the matches arm_sim waits for)."""
         self.scenario = scenario
+        self.join = join
+        self.foxglove_port = foxglove_port
+        self._env: Dict[str, str] = {}
         self.stall_timeout_s = stall_timeout_s
         self.out_dir = Path(out_dir)
         self.bag_dir = self.out_dir / "bag"
@@ -157,7 +167,8 @@ class GraphRun:
         lock = None
         if self.domain_id is None:
             self.domain_id, lock = lock_domain()
-        env = node_environment(self.scenario, isolated_env(self.domain_id))
+        base = joined_env(self.domain_id) if self.join else isolated_env(self.domain_id)
+        env = self._env = node_environment(self.scenario, base)
         params = write_params_files(node_parameters(self.scenario, self.bag_dir), self.out_dir / "params")
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=self.domain_id)
@@ -167,13 +178,15 @@ class GraphRun:
         start = time.monotonic()
         try:
             with _signals_as_interrupt():
+                if self.join:
+                    self._refuse_busy_domain(probe, executor)
                 self._start(env, params, probe, executor, ("mcap_recorder", "impedance_controller", "ik_pid"))
                 self._start(env, params, probe, executor, ("arm_sim",))
                 self._wait_for_arm_sim(probe, executor)
                 counts = self._drain_recorder(probe, executor)
             self._stop_all()
             wall = time.monotonic() - start
-            return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts, dict(self.lost))
+            return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts, dict(self.lost), self.domain_id)
         except KeyboardInterrupt:
             with _ignoring_stop_signals():
                 stopped = self._stop_all()
@@ -189,11 +202,28 @@ class GraphRun:
                 if lock is not None:
                     lock.close()
 
+    def _refuse_busy_domain(self, probe, executor) -> None:
+        """DomainBusy if nodes of ours already run in the domain: two graphs in one domain
+        would exchange each other's messages."""
+        deadline = time.monotonic() + BUSY_CHECK_S
+        while time.monotonic() < deadline:
+            present = sorted({name for name, _ns in probe.get_node_names_and_namespaces()} & set(NODES))
+            if present:
+                raise DomainBusy(f"ROS_DOMAIN_ID {self.domain_id} already runs {', '.join(present)}: another "
+                                 f"graph is there; stop it, or choose another domain (--domain N, --isolated)")
+            executor.spin_once(timeout_sec=0.05)
+
     def _start(self, env, params, probe, executor, names) -> None:
         for name in names:
             cmd = executable_command(name) + ["--ros-args", "--params-file", str(params[name])]
             self.processes[name] = NodeProcess(name, cmd, env)
         wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()))
+
+    def _start_foxglove(self) -> None:
+        cmd = executable_command("foxglove_bridge") + ["--ros-args", "-p", f"port:={self.foxglove_port}"]
+        self.processes["foxglove_bridge"] = NodeProcess("foxglove_bridge", cmd, self._env)
+        print(f"foxglove: serving the graph at ws://127.0.0.1:{self.foxglove_port} (Foxglove: Open connection, "
+              f"Foxglove WebSocket; layout docs/foxglove/vuf-force.json)", file=sys.stderr, flush=True)
 
     def _check_alive(self, allow_finished: str = "") -> None:
         for name, proc in self.processes.items():
@@ -221,6 +251,8 @@ class GraphRun:
             executor.spin_once(timeout_sec=0.05)
             if latest[0] != seen:
                 seen, moved_at = latest[0], time.monotonic()
+                if self.foxglove_port is not None and "foxglove_bridge" not in self.processes:
+                    self._start_foxglove()
             elif time.monotonic() - moved_at > self.stall_timeout_s:  # arm_sim alone bounds each step
                 raise RunStalled(f"sim time stood at {seen:.3f} s for {self.stall_timeout_s:g} s of wall time while "
                                  f"arm_sim ran; stopping the nodes (bag so far: {self.bag_dir})")
