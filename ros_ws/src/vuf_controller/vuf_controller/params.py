@@ -88,10 +88,10 @@ class ControllerParams:
     g_d: float = _p(8.0, 0.0, 1e4, "1/s", "integrate mode: dd/dt = g_d d delta_d in contact (default 8)")
     g_k: float = _p(2.0, 0.0, 1e4, "1/s", "integrate mode: dk/dt = g_k k delta_k in contact (default 2; "
                     "k0 = 0 keeps k = 0)")
-    approach_damping: float = _p(250.0, 0.0, 1e5, "N*s/m",
+    approach_damping: float = _p(500.0, 0.0, 1e5, "N*s/m",
                                  "contact search: out of contact the damping is at least this, so the tool "
-                                 "approaches at u / d <= f_r / approach_damping (default 250: critically "
-                                 "damped first contact up to k_e = 7800 N/m with m = 2; 0 = off)")
+                                 "approaches at u / d <= f_r / approach_damping (default 500: 2 mm/s at f_r = 1 N; "
+                                 "critically damped first contact up to k_e = 31,000 N/m with m = 2; 0 = off)")
     approach_speed: float = _p(0.01, 0.0, 10.0, "m/s",
                                "contact search: out of contact d >= |u| / approach_speed, so the tool never "
                                "approaches faster than this (default 0.01 m/s; 0 = no cap)")

@@ -189,7 +189,9 @@ def _vuf_mraic(state, f, f_r, f_r_dot, f_dot, f_filt, ok, params, dt):
     beta2 = (abs(ec_n) if params.beta2_source == "ec" else abs(e_n)) + omega
     delta_d, delta_k = fc2(U_INIT * e_n, U_INIT * ec_n, alpha, beta1, beta2)
     contact = f > params.contact_force
-    s_ff, s_xx, k_seen = stiffness_seen(state.s_ff, state.s_xx, f_dot, state.delta_xd, contact, params, dt)
+    # the rate relative to the surface's (v_e): f' = k_e (x' - x_e') on a moving surface too
+    s_ff, s_xx, k_seen = stiffness_seen(state.s_ff, state.s_xx, f_dot, state.delta_xd - state.v_e, contact,
+                                        params, dt)
     d, k = adapt_impedance(state.d, state.k, delta_d, delta_k, contact, state.k_a * f_r, params, dt)
     d_floor = params.bandwidth_tau * k_seen
     d_crit = params.zeta_min * 2.0 * math.sqrt(params.m * k_seen)

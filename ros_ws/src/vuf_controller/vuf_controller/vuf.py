@@ -100,16 +100,18 @@ def adapt_impedance(d: float, k: float, delta_d: float, delta_k: float, contact:
 def stiffness_seen(s_ff: float, s_xx: float, f_dot: float, x_rate: float, contact: bool, params,
                    dt: float) -> Tuple[float, float, float]:
     """The contact stiffness the force loop sees, k^ = sqrt(<f'^2> / <x'^2>) over a window of
-    `stiffness_tau` (exponential), from the force rate f' and the commanded offset rate x'.
+    `stiffness_tau` (exponential), from the force rate f' and the commanded offset rate x'
+    relative to the surface's estimated rate (`surface_rate`), since f' = k_e (x' - x_e').
 
     Returns (s_ff, s_xx, k^).  Why: the force loop's speed is k_e / d (f' = (k_e / d)(u - f) on a
     resting surface) and above a few tens of rad/s the inner loop's lag makes it ring; the
     surface's stiffness is unknown, so the controller measures the gain it acts through.  A
     ratio of magnitudes, not a correlation: when the loop rings, f' and x' are near quadrature
     (the arm lags its command by ~90 degrees there) and <f' x'> vanishes.  Only samples in contact
-    with |x'| > 0.2 mm/s carry information (else the sums are held).  A tool following a moving
-    surface (x' = x_e', f' ~ 0) reads k^ low, never high, so the floor d >= bandwidth_tau k^ that
-    this feeds is then loose, and it returns as soon as the loop rings.
+    with |x'| > 0.2 mm/s carry information (else the sums are held).  While the surface-rate
+    estimate lags a surface's real rate, k^ is off either way (high when x' crosses zero against
+    a surface still moving, low while the tool follows it); the window and the 0.2 mm/s gate
+    bound how long and how far.
     """
     if contact and x_rate * x_rate > 4e-8:
         a = math.exp(-dt / params.stiffness_tau)
