@@ -83,7 +83,7 @@ def test_stale_offsets_hold_the_joints_with_damping(launch, ros_probe):
     stop_ns = 300_000_000  # the "controller" answers up to here, then falls silent
     graph = Graph(node, offset=lambda stamp: 0.0 if stamp <= stop_ns else None)
     launch.start("ik_pid", *IK_PID)
-    sim = launch.start("arm_sim", *ARM, "-p", "duration:=1.2", "-p", "command_timeout:=0.02")
+    sim = launch.start("arm_sim", *ARM, "-p", "duration:=1.2", "-p", "lockstep_timeout:=0.02")
     _run(launch, executor, sim, graph)
     _finite(graph)
     answered = sorted(graph.torques)

@@ -27,7 +27,7 @@ def test_lockstep_waits_for_each_torque(launch, ros_probe):
     node.create_subscription(JointState, topics.JOINT_STATES, states.append, qos_for(topics.JOINT_STATES))
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, qos_for(topics.DIAGNOSTICS))
     torque = node.create_publisher(JointState, topics.TORQUE_CMD, qos_for(topics.TORQUE_CMD))
-    launch.start("arm_sim", "-p", f"command_timeout:={TIMEOUT_S}",
+    launch.start("arm_sim", "-p", f"lockstep_timeout:={TIMEOUT_S}",
                  "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/joint_states=1', '/diagnostics=1']")
     _spin_until(executor, lambda: len(states) >= 1, 20.0, "the first state")
     tau = [1.0, -2.0, 0.5, 0.1, -0.1, 0.05]
@@ -41,7 +41,7 @@ def test_lockstep_waits_for_each_torque(launch, ros_probe):
         torque.publish(messages.joint_state(k * PERIOD_NS, JOINT_NAMES, effort=tau))
         _spin_until(executor, lambda: len(states) == k + 2, 10.0, f"state {k + 1}")
         assert list(states[-1].effort) == tau  # the applied torque is reported with the state
-    # withhold the command of step 5: after command_timeout the sim counts a miss and goes on
+    # withhold the command of step 5: after lockstep_timeout the sim counts a miss and goes on
     # holding the last torque
     withheld_at = time.monotonic()
     _spin_until(executor, lambda: len(states) == 7, 10.0, "the step after a missed command")

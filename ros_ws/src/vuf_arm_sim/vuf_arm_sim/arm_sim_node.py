@@ -1,9 +1,18 @@
 """arm_sim: the simulated arm, its surface and F/T sensor, and the graph's clock.
 
 Lockstep (default): publish the state of step k stamped t_k, wait for the torque stamped t_k,
-integrate to t_(k+1), publish again; a command that does not come within `command_timeout`
+integrate to t_(k+1), publish again; a command that does not come within `lockstep_timeout`
 is a counted miss (the last torque is held). Realtime: step on a wall timer at 1/dt with
-whatever torque last arrived.
+whatever torque last arrived; no fresh torque for `command_timeout` engages the protective
+stop, as a real arm's driver does.
+
+Protective stop (protective_stop.py): a command timeout (real time), the force reflex or the
+joint speed reflex (both modes) brakes the arm and latches; it is logged (ERROR, with the
+reason), reported on /diagnostics at once and every second while it lasts (level ERROR), and
+cleared only by ``~/reset`` (std_srvs/Trigger).
+
+Overload (real time): every 1 s window whose share of steps answered in time falls below
+OVERLOAD_IN_TIME is counted (`overloaded_windows`) and reported (WARN) with that share.
 
 A command with the wrong joint names or length, or a non-finite torque, is refused: zero
 torque for that step only (the last good torque stays what a miss holds), counted, and
@@ -21,6 +30,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 
@@ -34,6 +44,7 @@ from .environment import EnvironmentParams
 from .latency import LatencyHistogram
 from .model import JOINT_NAMES
 from .plant import PlantParams
+from .protective_stop import timeout_reason
 from .sensor import SensorParams
 from .simulation import ArmSimulation, SimParams, check_torque
 from .urdf import load_urdf_text
@@ -44,6 +55,7 @@ PARAMETER_GROUPS = (("", SimParams()), ("plant", PlantParams()),
 DIAGNOSTICS_EVERY_S = 1.0
 FINAL_ACK_TIMEOUT_S = 20.0  # at the end of the run, for every reader to acknowledge every state
 MAX_CATCH_UP_STEPS = 50  # real-time mode makes up at most this many late steps (100 ms at 2 ms)
+OVERLOAD_IN_TIME = 0.99  # a 1 s window with fewer of its steps answered in time is overloaded
 
 
 class ArmSimNode(Node):
@@ -80,6 +92,10 @@ class ArmSimNode(Node):
         self.published_at = {}  # stamp -> time.monotonic() of the wrench publish (the last 16 states)
         self.reported_refusal = ""  # reason of the last refusal reported at once
         self.reported_at = None  # step of that report
+        self.last_fresh = time.monotonic()  # realtime: arrival of the last accepted torque
+        self.window = (0, 0)  # (step, in_time) at the start of the present overload window
+        self.overloaded_windows, self.windows, self.worst_window = 0, 0, 1.0
+        self.create_service(Trigger, "~/reset", self._on_reset)
         self.diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / self.sim.sim_params.dt)))
         if self.sim.sim_params.mode == "lockstep":
             self.create_timer(0.005, self._on_lockstep_timer)
@@ -117,7 +133,7 @@ class ArmSimNode(Node):
             elif self.sim.k == 0:
                 self.get_logger().info(f"waiting to start: {', '.join(self.gate.missing())}",
                                        throttle_duration_sec=5.0)
-        elif time.monotonic() - self.sent_at > self.sim.sim_params.command_timeout:
+        elif time.monotonic() - self.sent_at > self.sim.sim_params.lockstep_timeout:
             self._step(None)
 
     def _on_torque(self, data: bytes) -> None:
@@ -134,6 +150,7 @@ class ArmSimNode(Node):
         if self.sim.sim_params.mode == "realtime":
             if check.ok:
                 self.pending_tau = (check.tau, stamp == self.sim.t_ns, True)
+                self.last_fresh = time.monotonic()
             else:
                 self.pending_tau = (self.sim.refuse(check.reason), False, False)
                 self._report_refusal(check.reason)
@@ -164,9 +181,29 @@ class ArmSimNode(Node):
             self.reported_refusal, self.reported_at = reason, self.sim.k
             self._publish_diagnostics()
 
+    def _advance(self, tau, hold: bool = True) -> None:
+        stops = self.sim.stop.count
+        self.sim.advance(tau, hold=hold)
+        if self.sim.stop.count != stops:
+            self._stop_engaged()
+
+    def _stop_engaged(self) -> None:
+        stop = self.sim.stop
+        self.get_logger().error(f"PROTECTIVE STOP at t = {stop.t:.3f} s: {stop.reason}; joints braked, "
+                                f"commands ignored until ~/reset")
+        self._publish_diagnostics()
+
+    def _on_reset(self, _request, response):
+        response.success, response.message = self.sim.reset_stop()
+        if response.success:
+            self.last_fresh = time.monotonic()  # a fresh command has command_timeout from now
+        self.get_logger().info(f"~/reset: {response.message}")
+        self._publish_diagnostics()
+        return response
+
     def _step(self, tau, hold: bool = True) -> None:
         self.awaiting = None
-        self.sim.advance(tau, hold=hold)
+        self._advance(tau, hold=hold)
         if self.sim.finished:
             self._finish()
         else:
@@ -192,11 +229,15 @@ class ArmSimNode(Node):
             self.wall_start += (due - 1) * dt
             self.overrun_steps += due - 1
             due = 1
+        sp = self.sim.sim_params
+        age = time.monotonic() - self.last_fresh
+        if age > sp.command_timeout and self.sim.engage(timeout_reason(age, sp.command_timeout)):
+            self._stop_engaged()
         for _ in range(min(due, 5)):
             tau, in_time, hold = (None, False, True) if self.pending_tau is None else self.pending_tau
             self.in_time += int(in_time)
             self.pending_tau = None
-            self.sim.advance(tau, hold=hold)
+            self._advance(tau, hold=hold)
             if self.sim.finished:
                 self._finish()
                 return
@@ -207,7 +248,7 @@ class ArmSimNode(Node):
         self.awaiting, self.sent_at = t_ns, time.monotonic()
         # CDR bytes straight from the numbers (vuf_msgs_py.cdr): ~5× cheaper than message objects
         w = out.wrench.tolist()
-        self.published_at[t_ns] = time.monotonic()
+        self.published_at[t_ns] = self.sent_at
         if len(self.published_at) > 16:
             del self.published_at[next(iter(self.published_at))]
         self.pub_wrench.publish(cdr.wrench_stamped(t_ns, w[:3], w[3:]))
@@ -217,23 +258,45 @@ class ArmSimNode(Node):
         self.pub_pose.publish(cdr.pose_stamped(t_ns, p, messages.quaternion_from_matrix(out.tool_rotation)))
         self.pub_surface.publish(cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])))
         if sim.k % self.diag_every == 0:
+            self._close_window()
             self._publish_diagnostics()
+
+    def _close_window(self) -> None:
+        """Real time: the in-time share of the 1 s window that ends now."""
+        if self.sim.sim_params.mode != "realtime" or self.sim.k <= self.window[0]:
+            return
+        share = (self.in_time - self.window[1]) / (self.sim.k - self.window[0])
+        self.window = (self.sim.k, self.in_time)
+        self.windows += 1
+        self.worst_window = min(self.worst_window, share)
+        if share < OVERLOAD_IN_TIME:
+            self.overloaded_windows += 1
+            self.get_logger().warning(f"overloaded: {share:.1%} of the last second's steps got their torque in "
+                                      f"time", throttle_duration_sec=5.0)
 
     def _publish_diagnostics(self, final: bool = False) -> None:
         sim = self.sim
-        refused = sim.refused
-        level = 0 if sim.misses == 0 and refused == 0 else 1
+        refused, stop = sim.refused, sim.stop
+        level = 0 if sim.misses == 0 and refused == 0 and not self.overloaded_windows else 1
         text = "ok" if level == 0 else f"{sim.misses} missed commands, {refused} refused" + (
-            f" (zero torque for each); last refused: {sim.last_refusal}" if sim.last_refusal else "")
+            f" (zero torque for each); last refused: {sim.last_refusal}" if sim.last_refusal else "") + (
+            f"; overloaded: {self.overloaded_windows} of {self.windows} 1 s windows under "
+            f"{OVERLOAD_IN_TIME:.0%} in time" if self.overloaded_windows else "")
+        if stop.engaged:
+            level, text = 2, f"PROTECTIVE STOP since t = {stop.t:.3f} s: {stop.reason}; braked until ~/reset; {text}"
         values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
                   "refused_commands": refused, "in_contact": bool(sim.output.in_contact),
                   "mode": sim.sim_params.mode, "in_time": self.in_time, "overrun_steps": self.overrun_steps,
-                  "scheduling": self.scheduling}
+                  "scheduling": self.scheduling, "protective_stops": stop.count,
+                  "protective_stop": stop.reason, "overloaded_windows": self.overloaded_windows,
+                  "windows": self.windows, "worst_window_in_time": round(self.worst_window, 4),
+                  "force_reflex_N": sim.sim_params.force_reflex}
         if final:  # percentiles walk the histogram: once, not in the periodic reports
             values.update(self.latency.summary_ms())
         self.pub_diag.publish(messages.diagnostic_array(sim.t_ns, [("arm_sim", level, text, values)]))
 
     def _finish(self) -> None:
+        self._close_window()  # the last, maybe partial, window
         self._publish_diagnostics(final=True)
         # Nothing published is lost at exit: a reader that fell behind (the recorder of an
         # overloaded real-time run holds seconds of backlog) gets its retransmissions first.
@@ -245,7 +308,7 @@ class ArmSimNode(Node):
             self.get_logger().warning(f"not acknowledged by every reader within {FINAL_ACK_TIMEOUT_S:g} s: "
                                       f"{', '.join(unacked)}; a reader that stopped or fell behind misses the end")
         self.get_logger().info(f"run complete: {self.sim.k} steps, {self.sim.misses} missed commands, "
-                               f"{self.sim.refused} refused")
+                               f"{self.sim.refused} refused, {self.sim.stop.count} protective stops")
         self.finished = True
 
 

@@ -34,9 +34,10 @@ import pinocchio as pin
 
 from . import sensor as ft_sensor
 from .dynamics import LOCAL_WORLD_ALIGNED, ArmDynamics
-from .environment import (EnvironmentParams, contact_scalars, normal_force, surface_x,
+from .environment import (EnvironmentParams, contact_scalars, normal_force, stiffness, surface_x,
                           validate_fields)
 from .model import DEFAULT_ARM, ArmModel
+from .protective_stop import StopGuard, force_reason, speed_reason
 from .sensor import SensorParams, SensorState
 
 INTEGRATORS: Tuple[str, ...] = ("rk4", "rk3", "euler")
@@ -121,6 +122,8 @@ class PlantOutput:
     in_contact: bool
     substeps: int  # integrator substeps the step used (0 for `observe`)
     tau_valid: bool  # False: the command was not finite and zero torque was applied
+    stop_reason: str = ""  # a reflex of the StopGuard tripped in this step (protective_stop.py)
+    braked: bool = False  # the protective stop's brake acted (from the start or from stop_reason on)
 
 
 class Plant:
@@ -170,39 +173,97 @@ class Plant:
                            ft_sensor.read(sensor, params.sensor), wrench, f, p, R, v, x_e,
                            inside, 0, True)
 
-    def step(self, state: PlantState, tau: np.ndarray, params: PlantParams,
-             dt: float) -> Tuple[PlantState, PlantOutput]:
-        """Integrate from state.t to state.t + dt with `tau` (6,) held over the period."""
+    def step(self, state: PlantState, tau: np.ndarray, params: PlantParams, dt: float,
+             guard: Optional[StopGuard] = None) -> Tuple[PlantState, PlantOutput]:
+        """Integrate from state.t to state.t + dt with `tau` (6,) held over the period.
+
+        `guard` (protective_stop.py): braked, the command is ignored and the brake holds the arm;
+        else the force and joint-speed reflexes are checked at the end of every substep, and a
+        trip brakes the rest of the period (output.stop_reason says which tripped)."""
         if not 0.0 < dt < math.inf:
             raise ValueError(f"dt = {dt!r} must be a positive finite period (s)")
+        braked = guard is not None and guard.braked
         tau, valid = self._applied_torque(tau, params.clamp_effort)
+        first = self._kinematics(state)
+        n = self._substeps(first, state.qd, state.t, dt, params)
+        fine = min(params.contact_substeps, params.max_substeps)
+        if guard is not None and not braked and n < fine \
+                and self._may_trip(first, state.qd, state.t, dt, params.environment, guard.force_limit):
+            n = fine  # find the crossing within dt/n
+        new, out = self._integrate(state, tau, valid, params, dt, guard, n, first)
+        if out.stop_reason and n < fine:  # tripped unforeseen (a joint spun up): find it within dt/n
+            new, out = self._integrate(state, tau, valid, params, dt, guard, fine, first)
+        return new, out
+
+    def _integrate(self, state: PlantState, tau: np.ndarray, valid: bool, params: PlantParams, dt: float,
+                   guard: Optional[StopGuard], n: int, first) -> Tuple[PlantState, PlantOutput]:
+        """`step` with n substeps."""
+        braked = guard is not None and guard.braked
         q, qd, t0 = state.q, state.qd, state.t
         env = params.environment
-        first = self._kinematics(state)
-        n = self._substeps(first, qd, t0, dt, params)
         h = dt / n
-        if params.integrator == "euler":
-            stepper = self._euler_stepper(params, tau)
-            for i in range(n):
-                q, qd = stepper(q, qd, t0 + i * h, h, first)
-                first = None
-        else:
-            deriv = self._derivative(self._rigid[params.gravity], tau, env)
-            method = _rk4 if params.integrator == "rk4" else _rk3
-            X = np.concatenate((q, qd))
-            for i in range(n):
-                X = method(deriv, X, t0 + i * h, h, first)
-                first = None
-            q, qd = X[:6], X[6:]
+        tripped = ""
+        for i in range(n):
+            q, qd = self._substep(q, qd, t0 + i * h, h, first, params, tau, guard if braked else None)
+            first = None
+            if guard is not None and not braked and i < n - 1:
+                first, tripped = self._reflex(q, qd, t0 + (i + 1) * h, env, guard)
+                braked = bool(tripped)
         t = t0 + dt
         qd = self._dissipate(q, qd, t, dt, params, params.friction and params.integrator != "euler")
         wrench, f, x_e, inside, J, p, R, v = self._measure(q, qd, t, env)
+        if guard is not None and not braked:  # tripped at the period's end: braked from the next
+            tripped = force_reason(f, guard.force_limit) if f > guard.force_limit else \
+                speed_reason(qd.tolist(), guard.speed_limits)
+        if braked:  # what the drive applied at the end: gravity held, the joints damped
+            tau = self.dynamics.gravity(q) - self.dynamics.mass_matrix(q).dot(qd) / guard.brake_time_constant
         sensor_state = state.sensor or ft_sensor.initial_sensor_state(params.sensor)
         sensor_state, measured = ft_sensor.step(sensor_state, wrench, params.sensor, dt)
         new = PlantState(t, q, qd, sensor_state, (q, J, float(p[0]), float(p[1])))
-        return new, PlantOutput(t, q, qd, tau, measured, wrench, f, p, R, v, x_e, inside, n, valid)
+        return new, PlantOutput(t, q, qd, tau, measured, wrench, f, p, R, v, x_e, inside, n, valid,
+                                tripped, braked)
 
     # -- internals ----------------------------------------------------------------------------
+
+    def _substep(self, q, qd, t, h, first, params: PlantParams, tau, brake: Optional[StopGuard]):
+        """One substep of the rigid-body part. Braked: gravity is held by the drive (the
+        weightless model, no command) and the brake's damping M/τ_b is applied exactly,
+        q̇ ← q̇·exp(−h/τ_b), after the substep (protective_stop.py)."""
+        gravity = params.gravity and brake is None
+        applied = self._zeros if brake is not None else tau
+        if params.integrator == "euler":
+            q, qd = self._euler_stepper(params, applied, gravity)(q, qd, t, h, first)
+        else:
+            deriv = self._derivative(self._rigid[gravity], applied, params.environment)
+            method = _rk4 if params.integrator == "rk4" else _rk3
+            X = method(deriv, np.concatenate((q, qd)), t, h, first)
+            q, qd = X[:6], X[6:]
+        if brake is not None:
+            qd = qd * math.exp(-h / brake.brake_time_constant)
+        return q, qd
+
+    def _may_trip(self, kinematics, qd: np.ndarray, t: float, dt: float, env: EnvironmentParams,
+                  limit: float) -> bool:
+        """Whether the force could reach `limit` within this period (at twice the present
+        penetration rate, a margin for acceleration within the period)."""
+        J, x, y = kinematics
+        xd, yd = J[:2].dot(qd).tolist()
+        x_e, dxe_dy, dxe_dt = surface_x(env, y, t)
+        rate = max(xd - dxe_dy * yd - dxe_dt, 0.0)
+        penetration = x - x_e + 2.0 * dt * rate
+        return penetration > 0.0 and stiffness(env, t) * penetration + env.c_e * rate >= limit
+
+    def _reflex(self, q: np.ndarray, qd: np.ndarray, t: float, env: EnvironmentParams,
+                guard: StopGuard) -> Tuple[tuple, str]:
+        """((J, x, y) at q for the next substep, the reflex that trips there or "")."""
+        dyn = self.dynamics
+        J = pin.computeFrameJacobian(dyn.model, dyn.data, q, dyn.tool_frame_id, LOCAL_WORLD_ALIGNED)
+        x, y, _ = dyn._tool_placement.translation.tolist()
+        xd, yd = J[:2].dot(qd).tolist() if env.c_e > 0.0 else (0.0, 0.0)
+        f = normal_force(env, x, y, xd, yd, t)
+        if f > guard.force_limit:
+            return (J, x, y), force_reason(f, guard.force_limit)
+        return (J, x, y), speed_reason(qd.tolist(), guard.speed_limits)
 
     def _kinematics(self, state: PlantState) -> Tuple[np.ndarray, float, float]:
         """(J, x, y) of the tool at state.q, reused from the step that produced the state."""
@@ -271,10 +332,10 @@ class Plant:
 
         return deriv
 
-    def _euler_stepper(self, params: PlantParams, tau: np.ndarray):
+    def _euler_stepper(self, params: PlantParams, tau: np.ndarray, gravity: bool):
         """One semi-implicit Euler substep: q̇⁺ = q̇ + h (M + h·D)⁻¹(τ − f·J_xᵀ − F(q̇) − C q̇ − G),
         q⁺ = q + h q̇⁺ (joint friction linearly implicit, as in `_dissipate`)."""
-        dyn = self._euler[params.gravity]
+        dyn = self._euler[gravity]
         model, data, fid = dyn.model, dyn.data, dyn.tool_frame_id
         placement = dyn._tool_placement
         jacobian, aba = pin.computeFrameJacobian, pin.aba

@@ -13,8 +13,10 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from .environment import validate_fields
+from . import protective_stop as stops
 from .model import JOINT_NAMES
 from .plant import Plant, PlantOutput, PlantParams, PlantState
+from .protective_stop import REFLEX_RATIO, ProtectiveStop, StopGuard
 
 # The start pose of DESIGN §4 for the default surface x_e = 0.4 m (tool 5 mm short of it at
 # y = START_Y, z = START_Z, in TOOL_ROTATION), as solved by vuf_controller.ik; a test checks it
@@ -37,9 +39,21 @@ class SimParams:
         "choices": ("lockstep", "realtime"), "unit": "",
         "description": "lockstep: wait for the torque answering each state; realtime: step on a wall timer",
         "read_only": True})
-    command_timeout: float = field(default=1.0, metadata={
+    lockstep_timeout: float = field(default=1.0, metadata={
         "range": (1e-3, 60.0), "unit": "s",
         "description": "lockstep: wall time to wait for the torque of a step before a counted miss"})
+    command_timeout: float = field(default=0.01, metadata={
+        "range": (1e-3, 60.0), "unit": "s",
+        "description": "realtime: wall time without a fresh torque command that engages the protective "
+                       "stop (default 10 ms, five 2 ms periods)"})
+    force_reflex: float = field(default=REFLEX_RATIO * 50.0, metadata={
+        "range": (0.1, 1e5), "unit": "N",
+        "description": "true contact force that engages the protective stop, checked every physics substep "
+                       "(default 1.2 x the controller's default f_max 50 N; vuf run sets 1.2 x the run's f_max)"})
+    brake_time_constant: float = field(default=0.001, metadata={
+        "range": (1e-5, 1.0), "unit": "s",
+        "description": "protective stop: joint velocities decay as exp(-t/this) (damping M/this, gravity "
+                       "held); <= 7/8 of dt bounds the force overshoot to one period's gain"})
     wait_for_matches: Tuple[str, ...] = field(default=("/joint_torque_cmd=1",), metadata={
         "unit": "", "read_only": True,
         "description": "do not start before these endpoints are matched: '/topic=n' means our publisher of "
@@ -93,6 +107,8 @@ class ArmSimulation:
         self.misses = 0
         self.refused = 0
         self.last_refusal = ""
+        self.stop = ProtectiveStop()
+        self._speed_limits = tuple(link.velocity_limit for link in self.plant.arm.links)
 
     @property
     def t_ns(self) -> int:
@@ -103,17 +119,40 @@ class ArmSimulation:
         duration = self.sim_params.duration
         return duration > 0.0 and self.k >= int(round(duration * 1e9)) // self.period_ns
 
+    @property
+    def guard(self) -> StopGuard:
+        sp = self.sim_params
+        return StopGuard(self.stop.engaged, sp.force_reflex, self._speed_limits, sp.brake_time_constant)
+
     def advance(self, tau: Optional[np.ndarray], hold: bool = True) -> PlantOutput:
         """Integrate one period with `tau`; None = the command did not come (a counted miss,
-        the last good torque is held). hold=False: use `tau` for this step only (a refusal)."""
+        the last good torque is held). hold=False: use `tau` for this step only (a refusal).
+        While the protective stop is engaged the command is ignored and the arm braked; a
+        reflex that trips during the step engages it (`stop_engaged` tells the caller)."""
         if tau is None:
             self.misses += 1
             tau = self.last_tau
         elif hold:
             self.last_tau = tau
-        self.state, self.output = self.plant.step(self.state, tau, self.plant_params, self.sim_params.dt)
+        self.state, self.output = self.plant.step(self.state, tau, self.plant_params, self.sim_params.dt,
+                                                  self.guard)
         self.k += 1
+        if self.output.stop_reason:
+            self.engage(self.output.stop_reason)
         return self.output
+
+    def engage(self, reason: str) -> bool:
+        """Engage the protective stop at the present sim time; True if it was not engaged."""
+        before = self.stop
+        self.stop = stops.engage(before, reason, self.state.t)
+        return self.stop is not before
+
+    def reset_stop(self) -> tuple:
+        """~/reset: (success, message); see `protective_stop.reset`."""
+        self.stop, ok, message = stops.reset(self.stop, self.output.f, self.output.qd.tolist(), self.guard)
+        if ok:  # a miss right after the reset holds what the brake held (gravity), not a pre-stop torque
+            self.last_tau = self.plant.dynamics.gravity(self.output.q)
+        return ok, message
 
     def refuse(self, reason: str) -> np.ndarray:
         """A bad command: zero torque for this step, counted and remembered for diagnostics."""

@@ -26,7 +26,7 @@ from vuf_msgs_py import cdr, messages, state_layout, topics
 from vuf_msgs_py.messages import quaternion_from_matrix
 
 from .bag.writer_process import BagWriterProcess
-from .orchestrator import initial_positions
+from .orchestrator import force_reflex, initial_positions
 from .scenario import Scenario
 
 DIAGNOSTICS_EVERY_S = 1.0
@@ -42,9 +42,10 @@ class CoreRunResult:
 
 def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None) -> CoreRunResult:
     run = scenario.run
-    sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
-                                                           initial_positions=tuple(initial_positions(scenario))))
     stage = ImpedanceStage(scenario.controller)
+    sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
+                                                           initial_positions=tuple(initial_positions(scenario)),
+                                                           force_reflex=force_reflex(stage.safety_params)))
     inner = InnerLoop(sim.plant.dynamics)
     inner_params = InnerLoopParams(scenario.reference_params(), scenario.pid, scenario.ik)
     inner_state = InnerLoopState()
@@ -84,7 +85,10 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
             writer.write(topics.REFERENCE_POSE,
                          cdr.pose_stamped(t_ns, io.p_ref, quaternion_from_matrix(io.R_ref)), t_ns)
             # arm_sim: integrate with the command, as received
+            stops = sim.stop.count
             sim.advance(np.array(cdr.read_joint_state(torque).effort))
+            if sim.stop.count != stops:  # reported at once, as the node does
+                write(topics.DIAGNOSTICS, _diagnostics(sim), sim.t_ns)
             if progress and time.monotonic() - last_report > 0.2:
                 progress(messages.seconds(sim.t_ns))
                 last_report = time.monotonic()
@@ -103,7 +107,11 @@ def _writer(writer: BagWriterProcess):
 
 
 def _diagnostics(sim: ArmSimulation):
+    """arm_sim's report as the node makes it (the core backend has no deadlines: no timing values)."""
+    stop = sim.stop
     values = {"step": sim.k, "sim_time_s": messages.seconds(sim.t_ns), "missed_commands": sim.misses,
               "refused_commands": sim.refused, "in_contact": bool(sim.output.in_contact), "mode": "core", "in_time": 0,
-              "overrun_steps": 0}
-    return messages.diagnostic_array(sim.t_ns, [("arm_sim", 0, "ok", values)])
+              "overrun_steps": 0, "protective_stops": stop.count, "protective_stop": stop.reason,
+              "force_reflex_N": sim.sim_params.force_reflex}
+    level, text = (2, f"PROTECTIVE STOP since t = {stop.t:.3f} s: {stop.reason}") if stop.engaged else (0, "ok")
+    return messages.diagnostic_array(sim.t_ns, [("arm_sim", level, text, values)])

@@ -29,8 +29,10 @@ import yaml
 
 from vuf_msgs_py import topics
 from vuf_arm_sim.model import TOOL_ROTATION
+from vuf_arm_sim.protective_stop import REFLEX_RATIO
 from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
 from vuf_controller.ik import solve
+from vuf_controller.safety import SafetyParams
 from vuf_controller.reference import reference_pose
 
 from .process import NodeProcess, executable_command, isolated_env, stop_many, wait_for_nodes
@@ -73,6 +75,12 @@ def initial_positions(scenario: Scenario) -> List[float]:
     return [float(v) for v in result.q]
 
 
+def force_reflex(safety: SafetyParams = SafetyParams()) -> float:
+    """arm_sim's force reflex for the controller's f_max (DESIGN §9: the force never exceeds
+    1.2 x f_max): set here, so arm_sim needs no import of the controller."""
+    return REFLEX_RATIO * safety.f_max
+
+
 def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     """The ros__parameters of each node for this scenario (written as --params-file YAML)."""
     run = scenario.run
@@ -87,7 +95,7 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     sched = {"realtime_priority": priority}
     return {
         "arm_sim": {"dt": run.dt, "duration": run.duration, "mode": run.mode, "wait_for_matches": matches,
-                    "initial_positions": initial_positions(scenario), "plant": plant,
+                    "initial_positions": initial_positions(scenario), "force_reflex": force_reflex(), "plant": plant,
                     "environment": _section_values(scenario.environment, "environment"),
                     "sensor": _section_values(scenario.sensor, "sensor"), **sched},
         "impedance_controller": {"use_sim_time": True, "dt": run.dt,

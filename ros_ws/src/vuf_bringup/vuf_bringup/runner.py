@@ -12,11 +12,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Optional
 
+import numpy as np
 import yaml
 
 from .analysis.figures import run_figures
-from .analysis.metrics import compute_metrics
-from .bag.reader import load_series
+from .analysis.metrics import compute_metrics, health_metrics, peak_metrics
+from .bag.reader import BagReader, load_series
 from .scenario import Scenario
 
 BACKENDS = ("core", "ros")
@@ -85,14 +86,31 @@ def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: boo
     series = load_series(result.bag_dir)
     metrics = run_metrics(scenario, backend, series, result.wall_time_s)
     metrics["recorder_lost"] = dict(getattr(result, "lost", {}) or {})
+    mode = scenario.run.mode if backend == "ros" else "core"
+    metrics.update(health_metrics(arm_sim_report(result.bag_dir), mode))
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if figures:
         run_figures(series, scenario.task.f_r, scenario.name, scenario.controller.strategy, out_dir)
     return RunOutcome(scenario, backend, out_dir, result.bag_dir, metrics, series)
 
 
+def arm_sim_report(bag_dir: Path) -> Dict[str, str]:
+    """The values of arm_sim's last /diagnostics status in the bag ({} if it has none)."""
+    from vuf_msgs_py import topics
+
+    values: Dict[str, str] = {}
+    for msg in BagReader(bag_dir).messages([topics.DIAGNOSTICS], decode=True):
+        for status in msg.decoded.status:
+            if status.name == "arm_sim":
+                values = {kv.key: kv.value for kv in status.values}
+    return values
+
+
 def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_time_s: float) -> Dict[str, Any]:
+    from vuf_arm_sim.model import DEFAULT_ARM
+
     computed = compute_metrics(series, scenario.task.f_r)
+    computed.update(peak_metrics(series, np.array([link.velocity_limit for link in DEFAULT_ARM.links])))
     return {"scenario": scenario.name, "strategy": scenario.controller.strategy, "backend": backend,
             "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
             "real_time_factor": round(scenario.run.duration / wall_time_s, 3) if wall_time_s > 0 else None,
@@ -113,8 +131,32 @@ def summary(outcome: RunOutcome) -> str:
              f"  max |error| (t>c+2s)  {num(f['max_abs_error_N'], ' N')}",
              f"  overshoot             {num(f['overshoot_N'], ' N')}",
              f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}', 'never')}",
+             f"  peak force            {num(m.get('peak_force_N'), ' N', '{:.2f}', 'n/a')}",
+             *_health_lines(m),
              f"  recorder {'lost ' + str(m['recorder_lost']) if m.get('recorder_lost') else 'lost nothing'}",
              f"  bag      {outcome.bag_dir}",
              f"  metrics  {outcome.out_dir / 'metrics.json'}",
              f"  figures  {', '.join(sorted(p.name for p in outcome.out_dir.glob('*.png')))}"]
     return "\n".join(lines)
+
+
+def _health_lines(m: Dict[str, Any]) -> list:
+    """Protective stops and, in real time, whether the graph kept up: loud when not."""
+    lines = []
+    rt = m.get("realtime")
+    if rt:
+        share = f"{rt['in_time_share'] * 100:.2f} % of steps got their torque in time, " \
+                f"{rt['missed_commands']} missed commands, {rt['overrun_steps']} steps given up ({rt['scheduling']})"
+        if rt["overloaded"]:
+            lines.append(f"  OVERLOADED            the graph did not keep up: {share}; "
+                         f"{rt['overloaded_windows']} of {rt['windows']} 1 s windows under 99 % in time")
+        else:
+            lines.append(f"  real time             {share}")
+    stops = m.get("protective_stops")
+    if stops:
+        lines.append(f"  PROTECTIVE STOPS      {stops}: {m.get('protective_stop_reason', '')}  -> RUN FAILED")
+    elif stops is None:
+        lines.append(f"  RUN FAILED            {m.get('failure', '')}")
+    else:
+        lines.append("  protective stops      0")
+    return lines

@@ -4,6 +4,11 @@ The caller adds scenario, strategy, backend, dt, duration_s, wall_time_s and rea
 this module computes ``contact_time_s`` and the ``force`` block from the force trace f(t)
 (/ft_sensor/wrench force.x) and the desired force f_r. Undefined values (no contact, an empty
 window) are None (JSON null), never NaN.
+
+`health_metrics` turns arm_sim's final /diagnostics report into the run's health: protective
+stops (count and reason; a run that needed one has ``failed`` set) and, in real-time mode,
+whether the graph kept up (in-time share, missed commands, overloaded 1 s windows).
+`peak_metrics` adds the peak force and the fastest joint against its velocity limit.
 """
 from __future__ import annotations
 
@@ -106,3 +111,50 @@ def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
     band = np.maximum(params.settle_rel_tol * np.abs(ref), params.settle_abs_tol_N)
     force["settling_time_s"] = settling_time(t, error, band, t_contact)
     return result
+
+
+OVERLOADED_BELOW = 0.999  # in-time share under which a real-time run reports an overload (DESIGN §10)
+
+
+def _int(values: Mapping[str, str], key: str) -> int:
+    return int(values.get(key, "0") or 0)
+
+
+def health_metrics(report: Mapping[str, str], mode: str) -> Dict[str, Any]:
+    """``protective_stops``, ``protective_stop_reason``, ``failed`` and (real time) the
+    ``realtime`` block from arm_sim's last /diagnostics values (strings, as DiagnosticStatus
+    carries them). An empty report (no diagnostics recorded) fails the run: nothing is assumed."""
+    if not report:
+        return {"protective_stops": None, "protective_stop_reason": "", "failed": True,
+                "failure": "no arm_sim diagnostics in the bag"}
+    stops = _int(report, "protective_stops")
+    out: Dict[str, Any] = {"protective_stops": stops, "protective_stop_reason": report.get("protective_stop", ""),
+                           "failed": stops > 0, "failure": f"protective stop: {report.get('protective_stop', '')}"
+                           if stops else ""}
+    if mode == "realtime":
+        steps = max(_int(report, "step"), 1)
+        in_time = _int(report, "in_time")
+        share = in_time / steps
+        windows, overloaded = _int(report, "windows"), _int(report, "overloaded_windows")
+        out["realtime"] = {
+            "steps": steps, "in_time_share": round(share, 5), "deadline_misses": steps - in_time,
+            "missed_commands": _int(report, "missed_commands"), "overrun_steps": _int(report, "overrun_steps"),
+            "windows": windows, "overloaded_windows": overloaded,
+            "worst_window_in_time": float(report.get("worst_window_in_time", "nan")),
+            "scheduling": report.get("scheduling", ""), "overloaded": share < OVERLOADED_BELOW or overloaded > 0}
+    return out
+
+
+def peak_metrics(series: Mapping[str, Any], velocity_limits: np.ndarray) -> Dict[str, Any]:
+    """``peak_force_N`` (max of the force trace) and ``peak_joint_speed`` (the largest |q̇_i| /
+    limit_i over the run, with the joint and its speed) from series['force'] and
+    series['joint_velocity'] (N×n)."""
+    f = np.asarray(series.get("force", []), dtype=float)
+    out: Dict[str, Any] = {"peak_force_N": float(np.max(f)) if f.size else None, "peak_joint_speed": None}
+    qd = np.asarray(series.get("joint_velocity", np.zeros((0, 0))), dtype=float)
+    if qd.ndim == 2 and qd.size and qd.shape[1] == len(velocity_limits):
+        ratio = np.abs(qd) / np.asarray(velocity_limits, dtype=float)
+        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        out["peak_joint_speed"] = {"joint": int(j) + 1, "rad_s": float(abs(qd[k, j])),
+                                   "limit_rad_s": float(velocity_limits[j]), "ratio": float(ratio[k, j])}
+    return out

@@ -32,4 +32,4 @@ def main(args) -> int:
     bar = ProgressBar(f"{scenario.name}/{scenario.controller.strategy}/{args.backend}", scenario.run.duration)
     outcome = run_scenario(scenario, args.backend, out, overwrite=args.overwrite, progress=bar)
     print(summary(outcome))
-    return 0
+    return 1 if outcome.metrics.get("failed") else 0  # a run that needed a protective stop failed
