@@ -24,7 +24,7 @@ def test_starts_at_the_model_start_pose():
 def test_moves_along_plus_y_at_the_speed():
     params = ReferenceParams.from_surface(0.4, speed=0.02)
     p0 = reference_pose(0.0, params)[0]
-    for t in (0.002, 1.0, 12.5, 25.0):
+    for t in (0.002, 1.0, 12.5, 24.9):  # the path ends at 25 s (test below)
         p, R, v = reference_pose(t, params)
         assert np.allclose(p - p0, [0.0, 0.02 * t, 0.0], atol=1e-15, rtol=0)
         assert np.array_equal(v, [0.0, 0.02, 0.0]) and np.array_equal(R, TOOL_ROTATION)
@@ -89,3 +89,31 @@ def test_non_finite_time_or_offset_is_refused():
         reference_pose(math.nan, ReferenceParams())
     with pytest.raises(ValueError, match="delta_x"):
         commanded_pose(1.0, math.inf, ReferenceParams())
+
+
+def test_reference_stops_at_the_end_of_its_path_and_holds():
+    """Default: 0.5 m at 0.02 m/s, the shipped 25 s runs unchanged; after it, at rest at the end."""
+    params = ReferenceParams()
+    assert params.t_end == pytest.approx(25.0)
+    p, _, v = reference_pose(24.9, params)
+    assert p[1] == pytest.approx(params.y_start + 0.02 * 24.9) and v[1] == 0.02
+    for t in (25.0, 90.0, 3600.0):
+        p, _, v = reference_pose(t, params)
+        assert p[1] == pytest.approx(params.y_start + 0.5) and np.all(v == 0.0)
+    short = ReferenceParams(length=0.1)
+    assert reference_pose(10.0, short)[0][1] == pytest.approx(short.y_start + 0.1)
+    assert ReferenceParams(speed=0.0).t_end == math.inf
+
+
+def test_a_graph_left_running_stays_in_the_workspace():
+    """An hour of the default reference is reachable by the IK at every point (the issue's
+    'wrist centre 2.6 m from shoulder' after a hand-started graph ran on)."""
+    from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
+    from vuf_controller.ik import solve
+
+    q = DEFAULT_INITIAL_POSITIONS
+    for t in np.linspace(0.0, 3600.0, 400):
+        p, R, _ = reference_pose(float(t), ReferenceParams())
+        result = solve(p + np.array([0.01, 0.0, 0.0]), R, q)
+        assert result.ok, (t, result.reason)
+        q = result.q

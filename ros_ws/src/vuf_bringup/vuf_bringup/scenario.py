@@ -37,6 +37,9 @@ class TaskParams:
     z_start: float = field(default=START_Z, metadata={"range": (-1.0, 1.0), "unit": "m", "description": "tool z (constant)"})
     gap: float = field(default=PRECONTACT_GAP, metadata={
         "range": (0.0, 0.2), "unit": "m", "description": "tool starts this far short of the surface, out of contact"})
+    length: float = field(default=ReferenceParams.length, metadata={
+        "range": (0.0, 1.0), "unit": "m", "description": "path length along +y; the reference then holds "
+                                                         "(default 0.5 m: 25 s at 0.02 m/s)"})
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,8 @@ class Scenario:
 
     def reference_params(self) -> ReferenceParams:
         t = self.task
-        return ReferenceParams(x_start=self.environment.x_e - t.gap, y_start=t.y_start, z_start=t.z_start, speed=t.speed)
+        return ReferenceParams(x_start=self.environment.x_e - t.gap, y_start=t.y_start, z_start=t.z_start, speed=t.speed,
+                               length=t.length)
 
     def to_dict(self) -> Dict[str, Any]:
         out: Dict[str, Any] = {f.name: getattr(self.run, f.name) for f in dataclasses.fields(self.run)}

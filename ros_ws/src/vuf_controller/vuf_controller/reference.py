@@ -1,8 +1,11 @@
 """Nominal tool reference x_r(t) of the scenario and the commanded pose x_r + Δx (DESIGN §4, §6).
 
 The tool starts at `vuf_arm_sim.model.start_tool_position(x_e)` (PRECONTACT_GAP short of the
-surface) in `TOOL_ROTATION` and moves along +y at the tangential speed; the impedance
-controller's offset Δx (Eq. 1: commanded x = x_r + Δx) shifts the commanded position along +x.
+surface) in `TOOL_ROTATION` and moves along +y at the tangential speed until it has gone the
+path's `length` (default 0.5 m: a 25 s run at 0.02 m/s, the shipped scenarios), then holds
+there (DESIGN §6): a graph started by hand and left running never drives the arm out of its
+workspace. The impedance controller's offset Δx (Eq. 1: commanded x = x_r + Δx) shifts the
+commanded position along +x.
 """
 from __future__ import annotations
 
@@ -37,6 +40,8 @@ class ReferenceParams:
         -1.0, 1.0, "m", "tool z (constant)"))
     speed: float = field(default=0.02, metadata=_meta(
         0.0, 0.5, "m/s", "tangential speed along +y"))
+    length: float = field(default=0.5, metadata=_meta(
+        0.0, 1.0, "m", "path length along +y; the reference holds at its end (default 0.5 m: 25 s at 0.02 m/s)"))
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -47,22 +52,29 @@ class ReferenceParams:
                                  f"[{lo}, {hi}] {f.metadata['unit']}")
 
     @classmethod
-    def from_surface(cls, x_e: float, speed: float = 0.02) -> "ReferenceParams":
+    def from_surface(cls, x_e: float, speed: float = 0.02, length: float = 0.5) -> "ReferenceParams":
         """The scenario's start (`model.start_tool_position`): PRECONTACT_GAP short of a
         surface at x_e."""
         x, y, z = (float(v) for v in start_tool_position(x_e))
-        return cls(x_start=x, y_start=y, z_start=z, speed=float(speed))
+        return cls(x_start=x, y_start=y, z_start=z, speed=float(speed), length=float(length))
+
+    @property
+    def t_end(self) -> float:
+        """Sim time at which the reference reaches the end of its path (inf if it stands)."""
+        return self.length / self.speed if self.speed > 0.0 else math.inf
 
 
 def reference_pose(t: float, params: ReferenceParams) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x_r(t): tool position p (3,), rotation R (3, 3, read-only) and velocity v (3,).
 
-    Before t = 0 the reference rests at the start point.
+    Before t = 0 the reference rests at the start point, from `t_end` on at the end of its path.
     """
     if not math.isfinite(t):
         raise ValueError(f"reference_pose: t={t!r} must be finite")
     if t <= 0.0:
         return np.array([params.x_start, params.y_start, params.z_start]), _R, np.zeros(3)
+    if t >= params.t_end:
+        return np.array([params.x_start, params.y_start + params.length, params.z_start]), _R, np.zeros(3)
     return (np.array([params.x_start, params.y_start + params.speed * t, params.z_start]), _R,
             np.array([0.0, params.speed, 0.0]))
 
