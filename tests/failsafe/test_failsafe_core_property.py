@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from vuf_arm_sim.environment import EnvironmentParams
 from vuf_arm_sim.model import DEFAULT_ARM, JOINT_NAMES
 from vuf_arm_sim.plant import PlantParams
+from vuf_arm_sim.protective_stop import ProtectiveStop
 from vuf_arm_sim.simulation import ArmSimulation, SimParams, check_torque
 from vuf_controller import pid, strategies
 from vuf_controller.ik import DEFAULT_IK
@@ -146,12 +147,17 @@ SIM = ArmSimulation(PlantParams(environment=EnvironmentParams(k_e=5e4)), SimPara
 def test_sim_step_applies_only_finite_torque_within_the_limits(q, qd, names, effort):
     q0 = [lo + (hi - lo) * (v + 1.0) / 2.0 for v, lo, hi in zip(q, LO, HI)]  # random pose in the ranges
     SIM.state = SIM.plant.initial_state(np.array(q0), SIM.plant_params, qd0=np.array(qd))
+    SIM.stop = ProtectiveStop()  # each example starts un-stopped (a random pose may be deep in the wall)
     check = check_torque(names, effort)
     assert len(check.tau) == 6 and _finite(check.tau.tolist())
     assert check.ok == (list(names) == list(JOINT_NAMES) and len(effort) == 6 and _finite(effort))
     out = SIM.advance(check.tau if check.ok else SIM.refuse(check.reason), hold=check.ok)
-    assert _within(out.tau.tolist()), out.tau
-    if not check.ok:
-        assert out.tau.tolist() == [0.0] * 6
+    assert _finite(out.tau.tolist()), out.tau
+    if out.braked:  # a reflex tripped: the brake's torque (gravity held, joints damped), not the command
+        assert SIM.stop.engaged and out.stop_reason
+    else:
+        assert _within(out.tau.tolist()), out.tau
+        if not check.ok:
+            assert out.tau.tolist() == [0.0] * 6
     for array in (out.q, out.qd, out.wrench, out.tool_position):
         assert _finite(np.asarray(array).ravel().tolist())

@@ -7,9 +7,10 @@ The impedance_controller node and the core backend run these through `ImpedanceS
 1. `screen_wrench`: a sample with a non-finite or implausible component (|value| >
    `f_plausible`) or a stamp not newer than the last good one is dropped; `supervise` counts
    it and holds the last good force.
-2. `supervise`: a good force above `f_max` latches a fault (cleared only by `reset`); the last
-   good force older than `input_timeout` (sim time) makes the input stale. Either one starts
-   the retract: Δx ramps along −x at `retract_speed`, at least `retract_distance` and, while a
+2. `supervise`: a good force above `f_max`, or rising faster than `f_rate_max` between two
+   good samples (an impact: the tool going into a stiff surface at speed), latches a fault
+   (cleared only by `reset`); the last good force older than `input_timeout` (sim time) makes
+   the input stale. Either one starts the retract: Δx ramps along −x at `retract_speed`, at least `retract_distance` and, while a
    measured force above the contact threshold says the tool still presses, further (down to
    −delta_x_limit). Δx never moves forward while retracting.
 3. `watchdog`: a clock tick with no sample for `input_timeout` does the same without a sample.
@@ -44,6 +45,10 @@ class SafetyParams:
                               "(retract along -x); default 50 ms")
     f_max: float = _p(50.0, 0.1, 1e4, "N", "contact force above which the controller retracts and "
                       "latches a fault until ~/reset (default 50 N; keep it above f_r)")
+    f_rate_max: float = _p(5000.0, 1.0, 1e9, "N/s",
+                           "a force rising faster than this between two good samples retracts and latches "
+                           "a fault like f_max (default 5000 N/s: 0.5 m/s into 1e4 N/m; measured with the "
+                           "default gains: <= 160 N/s on k_e <= 320 N/m, <= 3,400 N/s up to 1e4 N/m)")
     f_plausible: float = _p(1e4, 1.0, 1e9, "N or N*m",
                             "a wrench component beyond +-this is implausible: the sample is dropped "
                             "(default 1e4)")
@@ -132,6 +137,10 @@ def supervise(state: SafetyState, t: float, f: float, reason: str, x_now: float,
         f_used, t_good = f, t
         if not fault and f > params.f_max:
             fault = f"force {f:.4g} N > f_max {params.f_max:g} N at t = {t:.3f} s"
+        elif not fault and state.t_good is not None and t > state.t_good:
+            rate = (f - state.f_held) / (t - state.t_good)
+            if rate > params.f_rate_max:
+                fault = f"force rising at {rate:.4g} N/s > f_rate_max {params.f_rate_max:g} N/s at t = {t:.3f} s"
     stale = t - t_good > params.input_timeout
     retract = None
     if fault or stale:
