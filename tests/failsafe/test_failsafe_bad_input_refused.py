@@ -41,7 +41,7 @@ NODES = [
 ]
 
 
-def _run_all(commands, env=None, timeout=60.0):
+def _run_all(commands, env=None, timeout=300.0):  # a bound: Python start-ups are slow on a loaded machine
     """Start every command at once (each is mostly Python start-up), then collect them."""
     procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
              for cmd in commands]

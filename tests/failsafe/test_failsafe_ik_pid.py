@@ -83,7 +83,8 @@ def test_stale_offsets_hold_the_joints_with_damping(launch, ros_probe):
     stop_ns = 300_000_000  # the "controller" answers up to here, then falls silent
     graph = Graph(node, offset=lambda stamp: 0.0 if stamp <= stop_ns else None)
     launch.start("ik_pid", *IK_PID)
-    sim = launch.start("arm_sim", *ARM, "-p", "duration:=1.2", "-p", "lockstep_timeout:=0.02")
+    # 0.3 s: long enough that no answered step is missed on a loaded machine (0.02 s missed one)
+    sim = launch.start("arm_sim", *ARM, "-p", "duration:=1.2", "-p", "lockstep_timeout:=0.3")
     _run(launch, executor, sim, graph)
     _finite(graph)
     answered = sorted(graph.torques)
@@ -110,7 +111,9 @@ def test_unreachable_target_goes_to_the_nearest_reachable_point(launch, ros_prob
     _context, node, executor = ros_probe
     graph = Graph(node, offset=lambda stamp: 0.8)  # 0.8 m along +x: far outside the workspace
     launch.start("ik_pid", *IK_PID)
-    sim = launch.start("arm_sim", *ARM, "-p", "duration:=2.0")
+    # the PID slams the arm to the shell faster than the joints' velocity limits: arm_sim's speed
+    # reflex would stop it on the way (a driver's job, tested in test_protective_stop*); off here
+    sim = launch.start("arm_sim", *ARM, "-p", "duration:=2.0", "-p", "speed_reflex:=false")
     _run(launch, executor, sim, graph)
     _finite(graph)
     warn = graph.status("ik_pid", 1)
@@ -148,8 +151,13 @@ def test_torque_saturates_at_the_effort_limit(launch, ros_probe):
     assert len(saturated) > len(graph.torques) // 2, "joint2 saturated most of the time"
     for tau in graph.torques.values():
         assert all(abs(v) <= lim for v, lim in zip(tau, limits)), tau
-    for _q, _qd, effort in graph.joints.values():  # what arm_sim applied
-        assert all(abs(v) <= lim + 1e-12 for v, lim in zip(effort, limits))
+    # what arm_sim applied, until the falling arm tripped its joint speed reflex (then it brakes)
+    stops = [(t, s) for t, s in graph.status("arm_sim", 2)]
+    stopped_at = stops[0][0] if stops else math.inf
+    assert not stops or "joint speed reflex" in stops[0][1].message, stops[0][1].message
+    for stamp, (_q, _qd, effort) in graph.joints.items():
+        if stamp < stopped_at:
+            assert all(abs(v) <= lim + 1e-12 for v, lim in zip(effort, limits)), (stamp, effort)
     warn = graph.status("ik_pid", 1)
     assert warn and "saturated" in warn[0][1].message and JOINT_NAMES[1] in warn[0][1].message
     first = min(t for t, tau in graph.torques.items() if abs(tau[1]) == limits[1])

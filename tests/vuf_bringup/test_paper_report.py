@@ -7,16 +7,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from vuf_bringup.analysis.ideal_contact import ideal_contact
 from vuf_bringup.paper import paper_runs
 
 VUF = str(Path(sys.executable).with_name("vuf"))
 
 
+@pytest.mark.timeout(1800)  # eleven runs: ~1 min quiet, far more on a loaded machine
 def test_paper_writes_the_report_figures_and_metrics(tmp_path):
     out = tmp_path / "paper"
     proc = subprocess.run([VUF, "paper", "--out", str(out), "--duration", "3"], capture_output=True, text=True,
-                          timeout=600)
+                          timeout=1800)  # a bound for a loaded machine, not a timing
     assert proc.returncode in (0, 1), proc.stderr[-2000:]  # 1: claims fail on runs this short
     keys = [r.key for r in paper_runs()]
     assert len(re.findall(r"^\[\s*\d+/11\] ", proc.stdout, re.M)) == len(keys) == 11, proc.stdout  # progress

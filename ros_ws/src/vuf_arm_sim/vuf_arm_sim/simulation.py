@@ -50,6 +50,9 @@ class SimParams:
         "range": (0.1, 1e5), "unit": "N",
         "description": "true contact force that engages the protective stop, checked every physics substep "
                        "(default 1.2 x the controller's default f_max 50 N; vuf run sets 1.2 x the run's f_max)"})
+    speed_reflex: bool = field(default=True, metadata={
+        "unit": "", "description": "a joint faster than its velocity limit engages the protective stop (off only "
+                                   "to study a loop beyond the arm's limits)"})
     brake_time_constant: float = field(default=0.001, metadata={
         "range": (1e-5, 1.0), "unit": "s",
         "description": "protective stop: joint velocities decay as exp(-t/this) (damping M/this, gravity "
@@ -122,7 +125,8 @@ class ArmSimulation:
     @property
     def guard(self) -> StopGuard:
         sp = self.sim_params
-        return StopGuard(self.stop.engaged, sp.force_reflex, self._speed_limits, sp.brake_time_constant)
+        speeds = self._speed_limits if sp.speed_reflex else (math.inf,) * len(self._speed_limits)
+        return StopGuard(self.stop.engaged, sp.force_reflex, speeds, sp.brake_time_constant)
 
     def advance(self, tau: Optional[np.ndarray], hold: bool = True) -> PlantOutput:
         """Integrate one period with `tau`; None = the command did not come (a counted miss,
