@@ -3,13 +3,20 @@ of steps whose torque arrived before the next tick and the wrench → torque lat
 publish of the wrench stamped t_k to the arrival of the torque stamped t_k, p50/p99), both
 arm_sim's own measurements from its final diagnostics in the bag; the recorder's losses on the
 topics arm_sim publishes once per step; and each node's CPU per step (from /proc, second half
-of the run). One JSON line per rate.
+of the run); arm_sim's protective stops and overloaded 1 s windows, and the peak contact force
+and fastest joint (against its velocity limit) from the bag. One JSON line per rate.
 
-    python bench/bench_realtime.py [--duration 10] [--rates 500,1000]
+    python bench/bench_realtime.py [--duration 10] [--rates 500,1000] [--busy-loops 3]
+
+--busy-loops N starts N `while True: pass` processes for the run (stopped by pid after it): the
+overloaded machine of DESIGN §10. Run the bench under `setpriv --bounding-set=-sys_nice` to
+refuse SCHED_FIFO, as for a user without CAP_SYS_NICE.
 """
 import argparse
 import json
 import os
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -17,7 +24,9 @@ from pathlib import Path
 
 
 from vuf_bringup import scenario as scenarios
-from vuf_bringup.bag.reader import BagReader
+from vuf_arm_sim.model import DEFAULT_ARM
+from vuf_bringup.analysis.metrics import peak_metrics
+from vuf_bringup.bag.reader import BagReader, load_series
 from vuf_bringup.orchestrator import GraphRun, lock_domain
 from vuf_msgs_py import topics
 
@@ -46,9 +55,10 @@ def cpu_ms_per_step(series: list, dt: float) -> float:
     return round((half[-1][1] - half[0][1]) / (half[-1][0] - half[0][0]) * dt * 1e3, 3)
 
 
-def bench(rate: int, duration: float) -> dict:
+def bench(rate: int, duration: float, busy_loops: int = 0) -> dict:
     dt = 1.0 / rate
     sc = scenarios.load("incline", [f"dt={dt}", "mode=realtime"], duration=duration)
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(busy_loops)]
     domain_id, lock = lock_domain()
     stop = threading.Event()
     try:
@@ -64,7 +74,11 @@ def bench(rate: int, duration: float) -> dict:
                 if msg.topic == topics.DIAGNOSTICS:
                     arm_sim = [st for st in msg.decoded.status if st.name == "arm_sim"]
                     last_diag = arm_sim[0] if arm_sim else last_diag  # the nodes share /diagnostics
+            peaks = peak_metrics(load_series(result.bag_dir), [link.velocity_limit for link in DEFAULT_ARM.links])
     finally:
+        for proc in busy:
+            proc.kill()
+            proc.wait()
         stop.set()
         lock.close()
     sampler.join(timeout=5)
@@ -73,7 +87,11 @@ def bench(rate: int, duration: float) -> dict:
     in_time = int(values["in_time"])
     return {"bench": "realtime", "rate_hz": rate, "sim_s": duration, "steps": steps,
             "in_time_share": round(in_time / max(steps, 1), 5), "missed_commands": int(values["missed_commands"]),
-            "overrun_steps": int(values["overrun_steps"]),
+            "overrun_steps": int(values["overrun_steps"]), "busy_loops": busy_loops,
+            "scheduling": values["scheduling"], "protective_stops": int(values["protective_stops"]),
+            "protective_stop": values["protective_stop"], "overloaded_windows": int(values["overloaded_windows"]),
+            "windows": int(values["windows"]), "worst_window_in_time": float(values["worst_window_in_time"]),
+            "peak_force_N": peaks["peak_force_N"], "peak_joint_speed": peaks["peak_joint_speed"],
             "latency_ms_p50": _number(values["latency_p50_ms"]), "latency_ms_p99": _number(values["latency_p99_ms"]),
             "latency_samples": int(values["latency_samples"]),
             "cpu_ms_per_step": {name: cpu_ms_per_step(series, dt) for name, series in sorted(cpu.items())},
@@ -90,9 +108,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--rates", default="500,1000")
+    parser.add_argument("--busy-loops", type=int, default=0, help="busy-loop processes beside the run")
     args = parser.parse_args()
     for rate in (int(r) for r in args.rates.split(",")):
-        print(json.dumps(bench(rate, args.duration)), flush=True)
+        print(json.dumps(bench(rate, args.duration, args.busy_loops)), flush=True)
 
 
 if __name__ == "__main__":

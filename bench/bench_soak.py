@@ -10,8 +10,11 @@ tick) and missed commands (no torque at all), from its final /diagnostics report
 
     python bench/bench_soak.py --minutes 10 [--scenario plane] [--strategy vuf_mraic] [--set KEY=VALUE] [--keep DIR]
 
-The tool presses in place (task.speed = 0 unless --set overrides it): at the scenarios' 2 cm/s
-the reference leaves the arm's workspace after ~45 s.
+The tool presses in place (task.speed = 0 unless --set overrides it), as in the earlier rows of
+docs/benchmarks.md; the reference now holds at the end of its path (0.5 m), so the scenarios'
+2 cm/s no longer drives the arm out of its workspace after ~45 s. arm_sim's protective stops
+(a command timeout stops the arm for the rest of the soak) and overloaded 1 s windows are
+reported from its final /diagnostics.
 """
 from __future__ import annotations
 
@@ -123,6 +126,10 @@ def main() -> None:
             "in_time_fraction": round(in_time / steps, 5) if steps else None,
             "deadline_misses": steps - in_time, "missed_commands": int(report.get("missed_commands", -1)),
             "refused_commands": int(report.get("refused_commands", -1)),
+            "protective_stops": int(report.get("protective_stops", -1)),
+            "protective_stop": report.get("protective_stop", ""),
+            "overloaded_windows": int(report.get("overloaded_windows", -1)), "windows": int(report.get("windows", -1)),
+            "scheduling": report.get("scheduling", ""),
             "recorded": {name: int(counts.get(name, 0)) for name in STEPPED_TOPICS},
             "lost_vs_steps": losses, "rss": rss, "rss_samples": len(sampler.samples),
             "max_rss_growth_mb": max((v["growth_mb"] for v in rss.values()), default=None),

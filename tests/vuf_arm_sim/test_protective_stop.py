@@ -132,3 +132,15 @@ def test_core_run_with_an_unstable_impedance_on_a_stiff_wall_is_stopped(tmp_path
     f_max = SafetyParams().f_max
     assert m["peak_force_N"] <= 1.2 * f_max + sc.environment.k_e * v_in * sc.run.dt, (m["peak_force_N"], v_in)
     assert "PROTECTIVE STOPS      1" in summary(outcome) and "RUN FAILED" in summary(outcome)
+
+
+def test_brake_before_the_first_command_holds_without_a_stop():
+    """Real time before the first command: held by the brake, nothing latched or counted."""
+    sim = ArmSimulation(PlantParams(environment=EnvironmentParams(x_e=0.9)),
+                        SimParams(initial_positions=DEFAULT_INITIAL_POSITIONS))
+    q0 = sim.output.q.copy()
+    for _ in range(500):  # 1 s with no command at all: an unbraked arm would fall
+        sim.advance(None, brake=True)
+        assert sim.output.braked
+    assert not sim.stop.engaged and sim.stop.count == 0
+    assert np.max(np.abs(sim.output.q - q0)) < 1e-6

@@ -4,7 +4,8 @@ Lockstep (default): publish the state of step k stamped t_k, wait for the torque
 integrate to t_(k+1), publish again; a command that does not come within `lockstep_timeout`
 is a counted miss (the last torque is held). Realtime: step on a wall timer at 1/dt with
 whatever torque last arrived; no fresh torque for `command_timeout` engages the protective
-stop, as a real arm's driver does.
+stop, as a real arm's driver does. Until the first command arrives the arm is held by the brake
+(a driver releases its brakes when its controller is there), and the timeout counts from it.
 
 Protective stop (protective_stop.py): a command timeout (real time), the force reflex or the
 joint speed reflex (both modes) brakes the arm and latches; it is logged (ERROR, with the
@@ -92,7 +93,7 @@ class ArmSimNode(Node):
         self.published_at = {}  # stamp -> time.monotonic() of the wrench publish (the last 16 states)
         self.reported_refusal = ""  # reason of the last refusal reported at once
         self.reported_at = None  # step of that report
-        self.last_fresh = time.monotonic()  # realtime: arrival of the last accepted torque
+        self.last_fresh = None  # realtime: arrival of the last accepted torque (None: none yet)
         self.window = (0, 0)  # (step, in_time) at the start of the present overload window
         self.overloaded_windows, self.windows, self.worst_window = 0, 0, 1.0
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -183,7 +184,8 @@ class ArmSimNode(Node):
 
     def _advance(self, tau, hold: bool = True) -> None:
         stops = self.sim.stop.count
-        self.sim.advance(tau, hold=hold)
+        waiting = self.sim.sim_params.mode == "realtime" and self.last_fresh is None
+        self.sim.advance(tau, hold=hold, brake=waiting)
         if self.sim.stop.count != stops:
             self._stop_engaged()
 
@@ -230,7 +232,7 @@ class ArmSimNode(Node):
             self.overrun_steps += due - 1
             due = 1
         sp = self.sim.sim_params
-        age = time.monotonic() - self.last_fresh
+        age = 0.0 if self.last_fresh is None else time.monotonic() - self.last_fresh
         if age > sp.command_timeout and self.sim.engage(timeout_reason(age, sp.command_timeout)):
             self._stop_engaged()
         for _ in range(min(due, 5)):

@@ -7,7 +7,7 @@ step. Sim time is step k times the integer period in nanoseconds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
@@ -128,18 +128,21 @@ class ArmSimulation:
         speeds = self._speed_limits if sp.speed_reflex else (math.inf,) * len(self._speed_limits)
         return StopGuard(self.stop.engaged, sp.force_reflex, speeds, sp.brake_time_constant)
 
-    def advance(self, tau: Optional[np.ndarray], hold: bool = True) -> PlantOutput:
+    def advance(self, tau: Optional[np.ndarray], hold: bool = True, brake: bool = False) -> PlantOutput:
         """Integrate one period with `tau`; None = the command did not come (a counted miss,
         the last good torque is held). hold=False: use `tau` for this step only (a refusal).
-        While the protective stop is engaged the command is ignored and the arm braked; a
-        reflex that trips during the step engages it (`stop_engaged` tells the caller)."""
+        While the protective stop is engaged (or `brake`: real time before the first command)
+        the command is ignored and the arm braked; a reflex that trips during the step engages
+        the stop (`stop.count` tells the caller)."""
         if tau is None:
             self.misses += 1
             tau = self.last_tau
         elif hold:
             self.last_tau = tau
-        self.state, self.output = self.plant.step(self.state, tau, self.plant_params, self.sim_params.dt,
-                                                  self.guard)
+        guard = self.guard
+        if brake and not guard.braked:
+            guard = replace(guard, braked=True)
+        self.state, self.output = self.plant.step(self.state, tau, self.plant_params, self.sim_params.dt, guard)
         self.k += 1
         if self.output.stop_reason:
             self.engage(self.output.stop_reason)
