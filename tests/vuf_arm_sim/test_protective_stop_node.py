@@ -13,7 +13,9 @@ from vuf_arm_sim.model import JOINT_NAMES
 from vuf_msgs_py import messages, topics
 from vuf_msgs_py.qos import qos_for
 
-TIMEOUT_S = 0.02
+# The test answers from Python beside a loaded machine: 0.5 s is a gap it never leaves by accident
+# (0.02 s it did, under two busy loops); the default 10 ms is the driver's, measured in bench/.
+TIMEOUT_S = 0.5
 
 
 def _spin_until(executor, predicate, timeout, what):
@@ -48,8 +50,11 @@ def test_stopped_torque_stream_brakes_until_reset(launch, ros_probe):
     def values(status):
         return {kv.key: kv.value for kv in status.values}
 
+    def stops():  # protective stops counted so far, by arm_sim's own reports
+        return max((int(values(r)["protective_stops"]) for r in reports), default=0)
+
     def stopped():
-        return any(r.level == bytes([2]) for r in reports)
+        return bool(reports) and reports[-1].level == bytes([2])
 
     def ours(msg):  # the applied torque is a command (gravity + marker), not the brake (gravity)
         return np.allclose(np.array(msg.effort) - dyn.gravity(np.array(msg.position)), 0.01, atol=3e-3)
@@ -57,14 +62,16 @@ def test_stopped_torque_stream_brakes_until_reset(launch, ros_probe):
     # A machine that cannot keep up may stop the arm before we do: reset until it runs on ours.
     def running_on_ours():
         if stopped() and len(states) > 10:
-            _call(executor, reset)
-            reports.clear()
+            assert _call(executor, reset).success
+            n = len(reports)
+            _spin_until(executor, lambda: len(reports) > n, 30.0, "arm_sim's report of the reset")
         return len(states) > 20 and all(ours(m) for m in states[-5:])
 
-    _spin_until(executor, running_on_ours, 60.0, "arm_sim stepping on our torques")
+    _spin_until(executor, running_on_ours, 120.0, "arm_sim stepping on our torques")
+    before = stops()
     answering[0] = False
-    _spin_until(executor, stopped, 30.0, "the protective stop after the torques stopped")
-    status = [r for r in reports if r.level == bytes([2])][0]
+    _spin_until(executor, lambda: stops() > before, 30.0, "the protective stop after the torques stopped")
+    status = next(r for r in reports if r.level == bytes([2]) and int(values(r)["protective_stops"]) > before)
     assert "command timeout" in status.message and "~/reset" in status.message, status.message
     v = values(status)
     assert int(v["protective_stops"]) >= 1 and v["protective_stop"].startswith("command timeout")
@@ -83,7 +90,7 @@ def test_stopped_torque_stream_brakes_until_reset(launch, ros_probe):
     response = _call(executor, reset)
     assert response.success, response.message
     n = len(states)
-    _spin_until(executor, lambda: len(states) > n + 20 and all(ours(m) for m in states[-5:]), 30.0,
+    _spin_until(executor, lambda: len(states) > n + 20 and all(ours(m) for m in states[-5:]), 120.0,
                 "our torques applied after ~/reset")
 
 
