@@ -146,7 +146,10 @@ class BagWriterProcess:
             if not self._ready:
                 self._expect("ready", _START_TIMEOUT_S)
             self._flush_waiting()
-            self._conn.send(("close",))
+            try:
+                self._conn.send(("close",))
+            except OSError as err:  # the child died after the last batch went (a race a loaded machine wins)
+                raise self._failure(f"cannot send to it ({err})") from None
             reply = self._expect("closed", None)
             self.final_counts = reply[1]
         finally:
