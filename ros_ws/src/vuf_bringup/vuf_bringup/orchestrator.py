@@ -225,7 +225,7 @@ class GraphRun:
         last_report = 0.0
         seen, moved_at = latest[0], time.monotonic()
         while arm.poll() is None:
-            self._check_alive()
+            self._check_alive(allow_finished="arm_sim")  # it may finish between the two polls
             executor.spin_once(timeout_sec=0.05)
             if latest[0] != seen:
                 seen, moved_at = latest[0], time.monotonic()
