@@ -193,7 +193,7 @@ class BagWriterProcess:
                 raise self._failure(f"no {what!r} within {timeout:g} s")
         try:
             reply = self._conn.recv()
-        except EOFError:
+        except (EOFError, OSError):  # OSError: ECONNRESET when it died with our bytes unread
             raise self._failure(f"it closed the pipe (exit code {self._process.poll()})") from None
         if reply[0] == "error":
             raise self._failure(reply[1])
