@@ -56,6 +56,7 @@ def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
         assert count == expected[name_], f"{name_}: {count} recorded, {expected[name_]} published"
 
 
+@pytest.mark.timeout(900)  # two 25 s core runs: 2 min beside two busy loops, over 5 min in a loaded suite
 def test_incline_paper_numbers(tmp_path):
     """Constant impedance d = 350 settles at 6.8 +- 0.2 N (f_ss = f_r - d*x_e' = 5 + 1.8);
     VUF-MRAIC reaches |steady-state error| <= 0.05 N (core backend: equal to ros, above)."""
