@@ -104,6 +104,7 @@ def _assert_bags_equal(ros_bag: Path, core_bag: Path) -> None:
             assert a[topic] == b[topic], f"{topic}: message bytes differ"
 
 
+@pytest.mark.timeout(900)  # two 25 s core runs: 2 min beside two busy loops, over 5 min in a loaded suite
 def test_incline_paper_numbers(tmp_path):
     """Constant impedance d = 350 settles at 6.8 +- 0.2 N (f_ss = f_r - d*x_e' = 5 + 1.8);
     VUF-MRAIC reaches |steady-state error| <= 0.05 N (core backend: equal to ros, above)."""

@@ -68,4 +68,4 @@ def main(args) -> int:
         if where is not None:
             where.release()
     print(summary(outcome))
-    return 0
+    return 1 if outcome.metrics.get("failed") else 0  # a run that needed a protective stop failed
