@@ -41,12 +41,13 @@ def test_surface_that_steps_away_is_found_again():
     assert np.all(trace["k_a"] > 0.0)
 
 
-@pytest.mark.parametrize("k_e,k_e_after", [(320.0, 2000.0), (2000.0, 320.0)])
+@pytest.mark.parametrize("k_e,k_e_after", [(320.0, 800.0), (2000.0, 320.0)])
 def test_stiffness_step_keeps_contact(k_e, k_e_after):
     """The stiffness changes under the pressing tool: the force jumps (or falls) by k_e_after /
-    k_e at once, below f_max; the controller brings it back to f_r without losing contact. The
+    k_e at once (below f_max, and at 3,750 N/s below f_rate_max), and the controller brings it back
+    to f_r without losing contact. The
     last approach is MRAC's: e_d = e' + 2 e -> 0 (Eq. 18) closes the error as exp(-2 t), so
-    from 31 N it takes ~3 s to come within 0.05 N."""
+    from 12.5 N it takes ~3 s to come within 0.05 N."""
     trace = run("plane", ["environment.surface=stiffness_step", "environment.step_time=3.0",
                           f"environment.k_e={k_e}", f"environment.k_e_after={k_e_after}"],
                 strategy="vuf_mraic", duration=9.0)
