@@ -20,7 +20,7 @@ from vuf_bringup.orchestrator import STEPPED_TOPICS, GraphRun
 from vuf_bringup.runner import run_scenario
 from vuf_msgs_py import topics
 
-SHORT = 0.6  # s of sim time: contact (at ~0.08 s) and its transient
+SHORT = 2.0  # s of sim time: contact (constant ~0.08 s; vuf_mraic, ftsmc search at <= 1 cm/s: up to 1.4 s on the receding sine) and its transient
 VUF = str(Path(sys.executable).with_name("vuf"))
 
 
@@ -59,7 +59,8 @@ def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
 
 # what only one backend can say in its diagnostics: how arm_sim stepped and was scheduled, and
 # the graph's measured wrench->torque latency
-BACKEND_KEYS = {"mode", "scheduling", "latency_p50_ms", "latency_p99_ms", "latency_samples"}
+BACKEND_KEYS = {"mode", "scheduling", "latency_p50_ms", "latency_p99_ms", "latency_samples",
+                "windows", "overloaded_windows", "worst_window_in_time"}  # real-time stepping health (issue 17)
 
 
 def _messages(bag_dir: Path) -> dict:
