@@ -18,8 +18,9 @@ VUF = str(Path(sys.executable).with_name("vuf"))
 @pytest.mark.timeout(1800)  # eleven runs: ~1 min quiet, far more on a loaded machine
 def test_paper_writes_the_report_figures_and_metrics(tmp_path):
     out = tmp_path / "paper"
-    proc = subprocess.run([VUF, "paper", "--out", str(out), "--duration", "3"], capture_output=True, text=True,
+    proc = subprocess.run([VUF, "paper", "--out", str(out), "--duration", "4"], capture_output=True, text=True,
                           timeout=1800)  # a bound for a loaded machine, not a timing
+    # 4 s: the contact search reaches the receding sine at 1.3 s, and errors start 2 s after contact
     assert proc.returncode in (0, 1), proc.stderr[-2000:]  # 1: claims fail on runs this short
     keys = [r.key for r in paper_runs()]
     n = len(keys)
