@@ -89,7 +89,9 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
     doc = yaml.safe_load(out.split("---")[0])
     stamp = doc["header"]["stamp"]["sec"] * 1_000_000_000 + doc["header"]["stamp"]["nanosec"]
     step_ns = int(STEP * 1e9)
-    _spin_until(executor, lambda: stamp in wrenches or max(wrenches) > stamp + 100 * step_ns, 60.0,
+    # a later sample at the probe means the echoed one was delivered or dropped (in-order per writer);
+    # waiting for 100 more steps could outlast a graph near the end of its run on a loaded machine
+    _spin_until(executor, lambda: stamp in wrenches or max(wrenches) > stamp, 60.0,
                 "the echoed sample, or later ones, at the probe")
     assert doc["header"]["frame_id"] == "base_link" and stamp % step_ns == 0, doc["header"]
     if stamp not in wrenches:
