@@ -30,8 +30,12 @@ def drive_arm_sim(launch, ros_probe, answer: Callable[[int, object], None],
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
                              lambda m: diags.extend((messages.stamp_ns(m.header.stamp), s) for s in m.status
                                                     if s.name == "arm_sim"), qos_for(topics.DIAGNOSTICS))
+    # wait=False: the probe answers every state while waiting, so arm_sim can finish all its steps
+    # and exit 0 before its node name is discovered (seen once on a loaded machine); the loop below
+    # waits for the run's last report instead
     sim = launch.start("arm_sim", "-p", f"duration:={steps * 0.002}", "-p", "environment.x_e:=0.9",
-                       "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/joint_states=1', '/diagnostics=1']")
+                       "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/joint_states=1', '/diagnostics=1']",
+                       wait=False)
     deadline = time.monotonic() + 60.0
     while sim.poll() is None or not any(dict((kv.key, kv.value) for kv in s.values)["step"] == str(steps)
                                         for _t, s in diags):
