@@ -76,4 +76,4 @@ def test_the_variable_universe_moves_d_where_the_rules_say():
     c = after_first_contact(on)
     assert on["d"][c:].min() < 0.6 * on["d"][c - 1]
     c_off = after_first_contact(off)
-    assert off["d"][c_off:].min() >= 0.99 * off["d"][c_off - 1] or off["d"][c_off:].min() >= 2.0 * np.sqrt(2.0 * 320) * 0.99
+    assert off["d"][c_off:].min() >= off["d"][c_off - 1]   # only the floors can move d then, upward

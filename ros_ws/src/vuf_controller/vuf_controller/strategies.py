@@ -3,9 +3,11 @@
 Strategies (params.strategy, switchable between steps):
 
 * ``constant``  : u = f_r, fixed d, k (Eq. 1).
-* ``vuf_mraic`` : FC1 -> alpha, FC2 -> (delta_d, delta_k), MRAC -> u = k_a f_r, then Eq. 30 with
-  d = d0 + delta_d, k = k0 + delta_k (mode ``offset``) or integrated (mode ``integrate``), bounded
-  (d_min <= d <= d_max, 0 <= k <= k_max) and passed through the stability guard.
+* ``vuf_mraic`` : FC1 -> alpha, FC2 -> (delta_d, delta_k) on inputs relative to f_r, MRAC -> u = k_a f_r,
+  then Eq. 30 with d, k adapted as `vuf.adapt_impedance` says (integrate: relative rates, default;
+  offset: d0 (1 + fc2_scale delta_d)), floored by the stiffness the loop sees (`vuf.stiffness_seen`),
+  damping the velocity relative to the surface's (`vuf.surface_rate`), bounded and passed through
+  the stability guard.
 * ``ftsmc``     : the terminal sliding-mode reconstruction of `ftsmc.py`.
 
 Switching strategy is bumpless: delta_x and delta_xd carry over; MRAC restarts at k_a = 1 with
