@@ -39,13 +39,26 @@ def test_stiffness_seen_holds_without_information():
         assert stiffness_seen(s_ff, s_xx, *args, params, DT)[:2] == (s_ff, s_xx)
 
 
-def test_surface_rate_is_a_first_order_lag_of_the_offset_rate():
+def test_surface_rate_is_a_first_order_lag_of_the_offset_rate_until_k_is_known():
     tau, v = 0.5, 0.0
-    for _ in range(500):   # 1 s of a constant -5.1 mm/s
-        v = surface_rate(v, -5.1e-3, True, tau, DT)
+    for _ in range(500):   # 1 s of a constant -5.1 mm/s, no stiffness estimate yet
+        v = surface_rate(v, -5.1e-3, 30.0, 0.0, True, tau, DT)
     assert v == pytest.approx(-5.1e-3 * (1 - math.exp(-1.0 / tau)), rel=1e-9)
-    assert surface_rate(v, -5.1e-3, False, tau, DT) == 0.0
-    assert surface_rate(v, -5.1e-3, True, 0.0, DT) == 0.0
+    assert surface_rate(v, -5.1e-3, 0.0, 1e3, False, tau, DT) == 0.0
+    assert surface_rate(v, -5.1e-3, 0.0, 1e3, True, 0.0, DT) == 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(100.0, 3e4), st.floats(-8e-3, 8e-3), st.floats(-8e-3, 8e-3))
+def test_surface_rate_follows_the_surface_not_the_tool(k_e, v_surface, v_tool):
+    """A tool that does not follow the surface (pressing in or backing off at v_tool while the
+    surface moves at v_surface): the force rate says so, f' = k_e (v_tool - v_surface), and the
+    estimate converges to the surface's rate, not the tool's."""
+    tau, v = 0.1, 0.0
+    f_dot = k_e * (v_tool - v_surface)
+    for _ in range(int(1.0 / DT)):   # 10 tau
+        v = surface_rate(v, v_tool, f_dot, k_e, True, tau, DT)
+    assert v == pytest.approx(v_surface, abs=1e-4 * 8e-3 + 1e-12)
 
 
 @settings(max_examples=300, deadline=None)

@@ -31,6 +31,20 @@ def test_stiff_surfaces_keep_contact_and_track(name, k_e):
         assert abs(_tail_error(trace)) <= 0.05
 
 
+@pytest.mark.parametrize("k_e,f_r", [(10000.0, 1.0), (100.0, 20.0)])
+def test_sine_tracks_at_both_ends_of_the_range(k_e, f_r):
+    """The 10,000 N/m sine at 1 N lost contact for 554 samples with 15 N peaks while the surface
+    -rate estimate lagged the surface and k ran to k_max (the map of issue 13); the 100 N/m sine
+    at 20 N settled too slowly (rms 0.18 N). DESIGN §10: no loss of contact, rms <= 0.1 N after
+    contact + 2 s."""
+    trace = run("sine", [f"environment.k_e={k_e}", f"task.f_r={f_r}"], strategy="vuf_mraic", duration=25.0)
+    c = after_first_contact(trace)
+    assert np.all(trace["f"][c:] > 0.0)
+    t, e = trace["t"], trace["f_r"] - trace["f"]
+    window = t >= t[c] + 2.0
+    assert float(np.sqrt(np.mean(e[window] ** 2))) <= 0.1
+
+
 def test_surface_that_steps_away_is_found_again():
     trace = run("plane", ["environment.surface=step", "environment.step_time=3.0", "environment.step_size=0.003",
                           "environment.k_e=2500.0"], strategy="vuf_mraic", duration=7.0)

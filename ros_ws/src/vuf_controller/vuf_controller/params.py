@@ -86,8 +86,10 @@ class ControllerParams:
                           "offset mode: d = d0 (1 + fc2_scale delta_d), delta_d in [-3 beta, 3 beta] "
                           "(default 0.25)")
     g_d: float = _p(8.0, 0.0, 1e4, "1/s", "integrate mode: dd/dt = g_d d delta_d in contact (default 8)")
-    g_k: float = _p(2.0, 0.0, 1e4, "1/s", "integrate mode: dk/dt = g_k k delta_k in contact (default 2; "
-                    "k0 = 0 keeps k = 0)")
+    g_k: float = _p(0.0, 0.0, 1e4, "1/s", "integrate mode: dk/dt = g_k k delta_k in contact (default 0: "
+                    "off, k stays k0, because on a moving surface the spring k delta_x pushes into the "
+                    "surface once it passes the reference (delta_x < 0) and the rules then drive k to "
+                    "k_max: measured in docs/robustness.md; k0 = 0 keeps k = 0)")
     approach_damping: float = _p(500.0, 0.0, 1e5, "N*s/m",
                                  "contact search: out of contact the damping is at least this, so the tool "
                                  "approaches at u / d <= f_r / approach_damping (default 500: 2 mm/s at f_r = 1 N; "
@@ -99,10 +101,10 @@ class ControllerParams:
                               "in contact d >= bandwidth_tau * k^, k^ the contact stiffness the loop sees "
                               "(vuf.stiffness_seen): the force loop k^ / d stays below 1 / bandwidth_tau "
                               "(default 0.06 s; 0 = off)")
-    surface_rate_tau: float = _p(0.5, 0.0, 100.0, "s",
-                                 "in contact the damping acts on delta_x' - v_e, v_e = delta_x' low-passed "
-                                 "over this (the surface's rate as the tool follows it; default 0.5 s; 0 = "
-                                 "off, Eq. 30 as printed)")
+    surface_rate_tau: float = _p(0.1, 0.0, 100.0, "s",
+                                 "in contact the damping acts on delta_x' - v_e, v_e = delta_x' - f' / k^ "
+                                 "low-passed over this (the surface's own rate: vuf.surface_rate; default "
+                                 "0.1 s; 0 = off, Eq. 30 as printed)")
     zeta_min: float = _p(1.0, 0.0, 10.0, "",
                          "in contact d >= zeta_min * 2 sqrt(m k^): no less than this damping ratio of the "
                          "impedance on the stiffness seen (default 1: critically damped; 0 = off)")

@@ -208,7 +208,7 @@ def _vuf_mraic(state, f, f_r, f_r_dot, f_dot, f_filt, ok, params, dt):
                                           params.mrac_gamma, params.mrac_epsilon, params.mrac_zeta,
                                           params.mrac_omega_m, params.k_a_min, params.k_a_max,
                                           params.mrac_leak_tau, dt)
-    v_e = surface_rate(state.v_e, state.delta_xd, contact, params.surface_rate_tau, dt)
+    v_e = surface_rate(state.v_e, state.delta_xd, f_dot, k_seen, contact, params.surface_rate_tau, dt)
     # damping on the velocity relative to the surface's: d (delta_x' - v_e) (see vuf.surface_rate)
     x, v = impedance_update(state.delta_x, state.delta_xd, u + d * v_e, f, params.m, d, k, dt,
                             params.delta_x_limit)

@@ -121,20 +121,30 @@ def stiffness_seen(s_ff: float, s_xx: float, f_dot: float, x_rate: float, contac
     return s_ff, s_xx, k_seen
 
 
-def surface_rate(v_e: float, x_rate: float, contact: bool, tau: float, dt: float) -> float:
-    """The surface's normal velocity as the tool follows it: delta_x' low-passed over `tau`
-    in contact, 0 out of contact (tau = 0: off, always 0).
+def surface_rate(v_e: float, x_rate: float, f_dot: float, k_seen: float, contact: bool, tau: float,
+                 dt: float) -> float:
+    """The surface's normal velocity x_e', estimated in contact as delta_x' - f' / k^ (the
+    offset rate less the penetration rate the force shows, since f' = k_e (x' - x_e')),
+    low-passed over `tau`; 0 out of contact (tau = 0: off, always 0).  While k^ is not yet
+    known (0) the offset rate alone is used.
 
     Why: Eq. 30 damps the tool's own velocity, so on a surface moving at x_e' the steady force
     is u - d x_e' and an adaptive law must fight d x_e' through u; with d raised for a stiff
     surface that can need u < 0 (incline coming at 5.1 mm/s, d = 400: 2 N above f_r with u = 0).
-    Damping the velocity relative to the surface's, d (delta_x' - v_e), removes that term for
-    any constant surface rate, while transients (faster than tau) are damped as before.  The
-    contact loop (m s^2 + d s tau s / (1 + tau s) + k_e) stays stable for any d, tau > 0 (Routh:
-    (m + d tau) k_e tau > m tau k_e).
+    Damping the velocity relative to the surface's, d (delta_x' - v_e), removes that term.
+    The correction -f' / k^ is what lets the estimate follow the surface rather than the tool:
+    a low-pass of delta_x' alone lags the surface whenever the tool does not follow it (at the
+    first touch, while the force changes), and with a stiff surface's high d that lag is force
+    (d |x_e' - v_e|: ~1 N at 9,587 N/m on the 10 s sine with tau = 0.5 s, measured). With the
+    correction, delta_x' - v_e is the penetration rate f' / k_e plus the surface's change over
+    tau, so tau can be short (0.1 s) without cancelling the damping of the tool's own
+    transients. The contact loop (m s^2 + d s tau s / (1 + tau s) + k_e) stays stable for any
+    d, tau > 0 (Routh: (m + d tau) k_e tau > m tau k_e).
     """
     if tau <= 0.0 or not contact:
         return 0.0
+    if k_seen > 0.0:
+        x_rate = x_rate - f_dot / k_seen
     return v_e + (1.0 - math.exp(-dt / tau)) * (x_rate - v_e)
 
 
