@@ -126,7 +126,7 @@ def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_t
     computed = compute_metrics(series, scenario.task.f_r)
     computed.update(peak_metrics(series, np.array([link.velocity_limit for link in DEFAULT_ARM.links])))
     return {"scenario": scenario.name, "strategy": scenario.controller.strategy, "backend": backend,
-            "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
+            "surface": scenario.environment.surface, "f_r_N": scenario.task.f_r, "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
             "real_time_factor": round(scenario.run.duration / wall_time_s, 3) if wall_time_s > 0 else None,
             **computed, "guard": guard_metrics(series, scenario.controller)}
 

@@ -16,6 +16,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import bounds
 from .grid import SCENARIO_KEY
 from .tables import Metric, metric_keys, parse_metric, read_records
 
@@ -78,7 +79,8 @@ def _axis_values(records, key) -> List[Any]:
 
 def draw_maps(sweep_dir: Path, axes: Tuple[str, str], metrics_text: Optional[str] = None,
               out_dir: Optional[Path] = None) -> List[Path]:
-    """Draw the maps of a finished sweep's records; returns the PNG paths (and writes maps.md)."""
+    """Draw the maps of a finished sweep's records; returns the PNG paths (and writes maps.md and
+    bounds.md, DESIGN §10's bounds counted per strategy and scenario)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,6 +115,9 @@ def draw_maps(sweep_dir: Path, axes: Tuple[str, str], metrics_text: Optional[str
                 paths.append(out_dir / name)
                 notes.append((name, title, worst))
     _write_index(out_dir, notes)
+    (out_dir / "bounds.md").write_text("# DESIGN §10's force-tracking bounds\n\n"
+                                       + " ".join(bounds.__doc__.split("\n\n")[1].split()) + "\n\n"
+                                       + bounds.bounds_table(records))
     return paths
 
 
