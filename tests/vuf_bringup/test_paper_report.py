@@ -24,7 +24,7 @@ def test_paper_writes_the_report_figures_and_metrics(tmp_path):
     assert proc.returncode in (0, 1), proc.stderr[-2000:]  # 1: claims fail on runs this short
     keys = [r.key for r in paper_runs()]
     n = len(keys)
-    assert n == 21  # Section 5's 11 runs and issue 13's ablation
+    assert n == 22  # Section 5's 11 runs, issue 13's ablation and k adapted on the sine
     assert len(re.findall(rf"^\[\s*\d+/{n}\] ", proc.stdout, re.M)) == n, proc.stdout  # progress
     report = (out / "report.md").read_text()
     claims = re.findall(r"^- \*\*(PASS|FAIL)\*\* (.+)$", report, re.M)

@@ -59,13 +59,16 @@ ABLATION: Tuple[Tuple[str, str, Tuple[str, ...], str], ...] = (
 def ablation_runs() -> List[PaperRun]:
     """MRAC only, variable universe only and Table 1's rule base on each surface, at the gains
     of that surface's VUF-MRAIC run (sine: d0 = 40, k0 = 40); plus constant d = 40 on the incline
-    (the other surfaces have it already)."""
+    (the other surfaces have it already) and, on the sine, k adapted as the paper does."""
     runs = [PaperRun("incline/constant_d40", "incline", "constant", ("controller.d=40", "controller.k=0"),
                      "constant d=40")]
     for name in ("plane", "incline", "sine"):
         base = ("controller.d=40", "controller.k=40" if name == "sine" else "controller.k=0")
         for key, strategy, extra, label in ABLATION:
             runs.append(PaperRun(f"{name}/{key}", name, strategy, base + extra, label))
+    # k adaptation is off by default (ControllerParams.g_k); only the sine has a k0 for it to move
+    runs.append(PaperRun("sine/k_adapt", "sine", "vuf_mraic", ("controller.d=40", "controller.k=40", "controller.g_k=2"),
+                         "VUF-MRAIC with k adapted (g_k = 2)"))
     return runs
 
 
@@ -76,6 +79,7 @@ ABLATION_COLUMNS: Tuple[Tuple[str, Dict[str, str]], ...] = (
     ("variable universe only", {s: f"{s}/vuf_only" for s in ("plane", "incline", "sine")}),
     ("VUF-MRAIC", {s: f"{s}/vuf_mraic" for s in ("plane", "incline", "sine")}),
     ("VUF-MRAIC, Table 1", {s: f"{s}/table1" for s in ("plane", "incline", "sine")}),
+    ("VUF-MRAIC, k adapted (g_k = 2)", {"sine": "sine/k_adapt"}),
     ("FTSMC", {s: f"{s}/ftsmc" for s in ("plane", "incline", "sine")}),
 )
 
@@ -222,7 +226,7 @@ def ablation_table(results: Dict[str, Dict[str, Any]]) -> str:
     for label, keys in ABLATION_COLUMNS:
         cells = []
         for s in surfaces:
-            r = results.get(keys[s])
+            r = results.get(keys.get(s, ""))
             if r is None:
                 cells.append("—")
                 continue
@@ -262,8 +266,9 @@ def write_report(results: Dict[str, Dict[str, Any]], out_dir: Path, figures: Seq
     lines += ["", "## Ablation (issue 13): each part of VUF-MRAIC alone", "",
               "MRAC only: the fuzzy adaptation off (g_d = g_k = 0: d stays where the contact search and the "
               "stiffness floor put it). Variable universe only: Gamma = 0 (k_a = 1). Table 1: the paper's rule "
-              "base as printed instead of the default `mirrored`. Contact search, the stiffness floor and the "
-              "surface-rate damping are the same in every VUF-MRAIC variant.", "",
+              "base as printed instead of the default `mirrored`. k adapted: g_k = 2, the paper's stiffness "
+              "adaptation (off by default, g_k = 0; only the sine has a k0 for it to move). Contact search, the "
+              "stiffness floor and the surface-rate damping are the same in every VUF-MRAIC variant.", "",
               ablation_table(results),
               "## Metrics (DESIGN §7; errors over t ≥ contact + 2 s, steady state = last 20 %)", "",
               metrics_table(results), "## Figures", ""]

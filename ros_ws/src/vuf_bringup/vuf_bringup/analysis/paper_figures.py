@@ -77,7 +77,8 @@ def paper_figures(results: Results, out: Path) -> List[Path]:
 
 #: Fig. 18's variants (issue 13's ablation); those a result set lacks are left out
 FIG18_VARIANTS = (("vuf_mraic", "VUF-MRAIC", "tab:green"), ("table1", "VUF-MRAIC, Table 1", "tab:olive"),
-                  ("mrac_only", "MRAC only", "tab:blue"), ("vuf_only", "variable universe only", "tab:red"))
+                  ("mrac_only", "MRAC only", "tab:blue"), ("vuf_only", "variable universe only", "tab:red"),
+                  ("k_adapt", "VUF-MRAIC, k adapted (g_k = 2)", "tab:purple"))
 
 
 def _fig18(results: Results, out: Path) -> Path:
