@@ -73,6 +73,7 @@ class ArmSimNode(Node):
         self.pub_clock = self._publisher(Clock, topics.CLOCK_TOPIC)
         self.pub_pose = self._publisher(PoseStamped, topics.EE_POSE)
         self.pub_surface = self._publisher(PointStamped, topics.SURFACE)
+        self.pub_contact = self._publisher(WrenchStamped, topics.CONTACT_WRENCH)
         self.pub_diag = self._publisher(DiagnosticArray, topics.DIAGNOSTICS)
         self._publisher(String, topics.ROBOT_DESCRIPTION).publish(String(data=load_urdf_text()))
         # Subscriptions
@@ -80,7 +81,8 @@ class ArmSimNode(Node):
                                                    qos_for(topics.TORQUE_CMD), raw=True)
         self.gate = MatchGate(
             {topics.WRENCH: self.pub_wrench, topics.JOINT_STATES: self.pub_joints, topics.CLOCK_TOPIC: self.pub_clock,
-             topics.EE_POSE: self.pub_pose, topics.SURFACE: self.pub_surface, topics.DIAGNOSTICS: self.pub_diag,
+             topics.EE_POSE: self.pub_pose, topics.SURFACE: self.pub_surface, topics.CONTACT_WRENCH: self.pub_contact,
+             topics.DIAGNOSTICS: self.pub_diag,
              topics.TORQUE_CMD: self.sub_torque},
             parse_match_requirements(self.sim.sim_params.wait_for_matches))
         # Timers
@@ -259,6 +261,8 @@ class ArmSimNode(Node):
         p = out.tool_position.tolist()
         self.pub_pose.publish(cdr.pose_stamped(t_ns, p, messages.quaternion_from_matrix(out.tool_rotation)))
         self.pub_surface.publish(cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])))
+        c = out.wrench_true.tolist()
+        self.pub_contact.publish(cdr.wrench_stamped(t_ns, c[:3], c[3:]))
         if sim.k % self.diag_every == 0:
             self._close_window()
             self._publish_diagnostics()
@@ -304,7 +308,7 @@ class ArmSimNode(Node):
         # overloaded real-time run holds seconds of backlog) gets its retransmissions first.
         deadline = time.monotonic() + FINAL_ACK_TIMEOUT_S
         unacked = [pub.topic_name for pub in (self.pub_wrench, self.pub_joints, self.pub_clock, self.pub_pose,
-                                              self.pub_surface, self.pub_diag)
+                                              self.pub_surface, self.pub_contact, self.pub_diag)
                    if not pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))]
         if unacked:
             self.get_logger().warning(f"not acknowledged by every reader within {FINAL_ACK_TIMEOUT_S:g} s: "

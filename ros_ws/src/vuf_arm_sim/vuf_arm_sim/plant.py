@@ -38,7 +38,7 @@ from .environment import (EnvironmentParams, contact_scalars, normal_force, stif
                           validate_fields)
 from .model import DEFAULT_ARM, ArmModel
 from .protective_stop import StopGuard, force_reason, speed_reason
-from .sensor import SensorParams, SensorState
+from .sensor import SensorInputs, SensorParams, SensorState
 
 INTEGRATORS: Tuple[str, ...] = ("rk4", "rk3", "euler")
 _ZERO_GRAVITY = (0.0, 0.0, 0.0)
@@ -161,17 +161,15 @@ class Plant:
         qd = self._zeros.copy() if qd0 is None else self.dynamics._check("qd0", qd0).copy()
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             raise ValueError(f"initial state must be finite, got q0={q0}, qd0={qd0}")
-        wrench = self._measure(q, qd, float(t0), params.environment)[0]
-        return PlantState(float(t0), q, qd, ft_sensor.initial_sensor_state(params.sensor, wrench))
+        return PlantState(float(t0), q, qd, self._rest_sensor(q, qd, float(t0), params))
 
     def observe(self, state: PlantState, params: PlantParams) -> PlantOutput:
         """The output at `state` without stepping (no new sensor sample)."""
-        sensor = state.sensor or ft_sensor.initial_sensor_state(params.sensor)
+        sensor = state.sensor or self._rest_sensor(state.q, state.qd, state.t, params)
         wrench, f, x_e, inside, _, p, R, v = self._measure(state.q, state.qd, state.t,
                                                            params.environment)
         return PlantOutput(state.t, state.q, state.qd, self._zeros.copy(),
-                           ft_sensor.read(sensor, params.sensor), wrench, f, p, R, v, x_e,
-                           inside, 0, True)
+                           ft_sensor.read(sensor), wrench, f, p, R, v, x_e, inside, 0, True)
 
     def step(self, state: PlantState, tau: np.ndarray, params: PlantParams, dt: float,
              guard: Optional[StopGuard] = None) -> Tuple[PlantState, PlantOutput]:
@@ -217,13 +215,23 @@ class Plant:
                 speed_reason(qd.tolist(), guard.speed_limits)
         if braked:  # what the drive applied at the end: gravity held, the joints damped
             tau = self.dynamics.gravity(q) - self.dynamics.mass_matrix(q).dot(qd) / guard.brake_time_constant
-        sensor_state = state.sensor or ft_sensor.initial_sensor_state(params.sensor)
-        sensor_state, measured = ft_sensor.step(sensor_state, wrench, params.sensor, dt)
+        sensor_state = state.sensor or self._rest_sensor(state.q, state.qd, state.t, params)
+        sensor_state, measured = ft_sensor.step(
+            sensor_state, SensorInputs(wrench, R, self._gravity(params)), params.sensor, dt)
         new = PlantState(t, q, qd, sensor_state, (q, J, float(p[0]), float(p[1])))
         return new, PlantOutput(t, q, qd, tau, measured, wrench, f, p, R, v, x_e, inside, n, valid,
                                 tripped, braked)
 
     # -- internals ----------------------------------------------------------------------------
+
+    def _gravity(self, params: PlantParams) -> np.ndarray:
+        """g (3,) in base axes as the sensor's tool feels it: the arm's, zero with gravity off."""
+        return np.asarray(self.arm.gravity if params.gravity else _ZERO_GRAVITY, dtype=float)
+
+    def _rest_sensor(self, q: np.ndarray, qd: np.ndarray, t: float, params: PlantParams) -> SensorState:
+        """A sensor at rest on the contact and tool pose at (q, q̇, t)."""
+        wrench, *_, R, _v = self._measure(q, qd, t, params.environment)
+        return ft_sensor.initial_sensor_state(params.sensor, SensorInputs(wrench, R, self._gravity(params)))
 
     def _substep(self, q, qd, t, h, first, params: PlantParams, tau, brake: Optional[StopGuard]):
         """One substep of the rigid-body part. Braked: gravity is held by the drive (the

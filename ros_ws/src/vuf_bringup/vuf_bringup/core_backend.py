@@ -69,6 +69,8 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
             p = out.tool_position.tolist()
             writer.write(topics.EE_POSE, cdr.pose_stamped(t_ns, p, quaternion_from_matrix(out.tool_rotation)), t_ns)
             writer.write(topics.SURFACE, cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])), t_ns)
+            c = out.wrench_true.tolist()
+            writer.write(topics.CONTACT_WRENCH, cdr.wrench_stamped(t_ns, c[:3], c[3:]), t_ns)
             if sim.k % diag_every == 0:
                 write(topics.DIAGNOSTICS, _diagnostics(sim), t_ns)
             # impedance_controller: the wrench as it reads it → offset and state

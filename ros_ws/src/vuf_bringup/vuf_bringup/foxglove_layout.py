@@ -40,6 +40,7 @@ def _plot(title: str, series: List[Tuple[str, str]], unit: str) -> Dict[str, Any
 def layout() -> Dict[str, Any]:
     config = {
         "Plot!force": _plot("contact force", [(f"{topics.WRENCH}.wrench.force.x", "f (measured)"),
+                                              (f"{topics.CONTACT_WRENCH}.wrench.force.x", "f (true contact)"),
                                               (state_path("f_r"), "f_r (desired)")], "N"),
         "Plot!position": _plot("position along x", [(f"{topics.EE_POSE}.pose.position.x", "tool x"),
                                                     (f"{topics.SURFACE}.point.x", "surface x_e")], "m"),

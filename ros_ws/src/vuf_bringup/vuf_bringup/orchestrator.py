@@ -37,8 +37,10 @@ from . import domain as domains
 from .process import NodeProcess, executable_command, isolated_env, joined_env, stop_many, wait_for_nodes
 from .scenario import Scenario, _section_values
 
-STEPPED_TOPICS = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
-                  topics.OFFSET, topics.IMPEDANCE_STATE, topics.REFERENCE_POSE, topics.TORQUE_CMD)
+ARM_SIM_STEPPED = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
+                   topics.CONTACT_WRENCH)  # once per step in either mode
+STEPPED_TOPICS = ARM_SIM_STEPPED + (
+    topics.OFFSET, topics.IMPEDANCE_STATE, topics.REFERENCE_POSE, topics.TORQUE_CMD)
 NODES = ("mcap_recorder", "impedance_controller", "ik_pid", "arm_sim")
 # No sim-time progress for this long ends a run; arm_sim's final acknowledgement wait (20 s)
 # and its lockstep command timeout (1 s a step) are well inside it.
@@ -85,7 +87,7 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     """The ros__parameters of each node for this scenario (written as --params-file YAML)."""
     run = scenario.run
     matches = [f"{topics.WRENCH}=2", f"{topics.JOINT_STATES}=2", f"{topics.CLOCK_TOPIC}=3", f"{topics.EE_POSE}=1",
-               f"{topics.SURFACE}=1", f"{topics.DIAGNOSTICS}=1", f"{topics.TORQUE_CMD}=1"]
+               f"{topics.SURFACE}=1", f"{topics.CONTACT_WRENCH}=1", f"{topics.DIAGNOSTICS}=1", f"{topics.TORQUE_CMD}=1"]
     plant = _section_values(scenario.plant, "plant")
     # Real-time mode: the loop under SCHED_FIFO; the recorder one level below it, so it yields to
     # the loop yet runs before any normal process (below SCHED_FIFO it fell behind an overloaded
@@ -280,7 +282,7 @@ class GraphRun:
         expected = self.scenario.steps
         # In real-time mode only arm_sim publishes exactly once per step; the others answer
         # what reaches them in time.
-        stepped = STEPPED_TOPICS if self.scenario.run.mode == "lockstep" else STEPPED_TOPICS[:5]
+        stepped = STEPPED_TOPICS if self.scenario.run.mode == "lockstep" else ARM_SIM_STEPPED
         deadline = time.monotonic() + timeout
         counts: Dict[str, int] = {}
         last_total = -1

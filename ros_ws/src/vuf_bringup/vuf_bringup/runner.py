@@ -17,7 +17,7 @@ import yaml
 
 from .analysis.figures import run_figures
 from .analysis.guard_metrics import guard_metrics
-from .analysis.metrics import compute_metrics, health_metrics, peak_metrics
+from .analysis.metrics import health_metrics, peak_metrics, run_force_metrics
 from .bag.reader import BagReader, load_series
 from .domain import Domain
 from .scenario import Scenario
@@ -123,7 +123,7 @@ def arm_sim_report(bag_dir: Path) -> Dict[str, str]:
 def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_time_s: float) -> Dict[str, Any]:
     from vuf_arm_sim.model import DEFAULT_ARM
 
-    computed = compute_metrics(series, scenario.task.f_r)
+    computed = run_force_metrics(series, scenario.task.f_r)
     computed.update(peak_metrics(series, np.array([link.velocity_limit for link in DEFAULT_ARM.links])))
     return {"scenario": scenario.name, "strategy": scenario.controller.strategy, "backend": backend,
             "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),

@@ -47,7 +47,11 @@ _TOPICS: Tuple[TopicSpec, ...] = (
     TopicSpec("/joint_states", "sensor_msgs/msg/JointState", RELIABLE, "arm_sim",
               "joint position, velocity and applied effort"),
     TopicSpec("/ft_sensor/wrench", "geometry_msgs/msg/WrenchStamped", RELIABLE, "arm_sim",
-              "force the tool applies to the surface, frame base_link; force.x = f >= 0 while pressing"),
+              "MEASURED wrench (bias, drift, tool weight, noise, filter: vuf_arm_sim.sensor), base_link axes; "
+              "force.x = f >= 0 while pressing"),
+    TopicSpec("/contact/wrench", "geometry_msgs/msg/WrenchStamped", RELIABLE, "arm_sim",
+              "TRUE contact wrench the tool applies to the surface (ground truth), base_link axes; "
+              "force.x = f >= 0 while pressing"),
     TopicSpec("/ee_pose", "geometry_msgs/msg/PoseStamped", RELIABLE, "arm_sim", "ground-truth tool pose"),
     TopicSpec("/environment/surface", "geometry_msgs/msg/PointStamped", RELIABLE, "arm_sim",
               "surface point x_e under the tool (ground truth)"),
@@ -69,6 +73,7 @@ TOPICS: Dict[str, TopicSpec] = {t.name: t for t in _TOPICS}
 CLOCK_TOPIC = "/clock"
 JOINT_STATES = "/joint_states"
 WRENCH = "/ft_sensor/wrench"
+CONTACT_WRENCH = "/contact/wrench"
 EE_POSE = "/ee_pose"
 SURFACE = "/environment/surface"
 OFFSET = "/impedance/offset"

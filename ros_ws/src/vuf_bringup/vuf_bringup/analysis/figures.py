@@ -61,12 +61,16 @@ def _no_data(ax, what: str) -> None:
 
 def plot_force(series: Mapping[str, Any], f_r: Union[float, np.ndarray], scenario: str,
                strategy: str) -> Figure:
-    """Contact force f and desired force f_r over time."""
+    """Contact force f over time: the true one (/contact/wrench), the sensor's reading
+    (/ft_sensor/wrench: bias, tool weight, noise) and the desired force f_r."""
     fig = _figure()
     ax = fig.add_subplot()
     t, f = _array(series, "t"), _array(series, "force")
+    true_t, true_f = _array(series, "contact_t"), _array(series, "force_true")
+    if true_t.size:
+        ax.plot(true_t, true_f, label="f (true contact)", color="tab:green", linewidth=1.6)
     if t.size:
-        ax.plot(t, f, label="f (measured)", color="tab:blue", linewidth=1.2)
+        ax.plot(t, f, label="f (measured)", color="tab:blue", linewidth=1.0)
         ax.plot(t, _reference(t, f_r), label="f_r (desired)", color="tab:red", linestyle="--", linewidth=1.0)
         ax.legend(loc="lower right")
     else:

@@ -4,8 +4,11 @@ Besides DESIGN §7's keys the force block has ``peak_force_N`` (max f over the r
 ``samples_out_of_contact`` (samples with f <= 0 after the first contact; None if never touched)
 and ``contact_dip_N`` (the smooth-contact measure of DESIGN §10: see `contact_dip`).
 The caller adds scenario, strategy, backend, dt, duration_s, wall_time_s and real_time_factor;
-this module computes ``contact_time_s`` and the ``force`` block from the force trace f(t)
-(/ft_sensor/wrench force.x) and the desired force f_r. Undefined values (no contact, an empty
+this module computes ``contact_time_s`` and the ``force`` block from a force trace f(t) and the
+desired force f_r. `run_force_metrics` takes the TRUE contact force (/contact/wrench force.x)
+for ``force`` (what the task achieved) and adds ``force_measured`` (the same block on the
+sensor's reading, /ft_sensor/wrench: what the controller saw) and ``force_source``; a bag from
+before issue 18 has no /contact/wrench and is measured on the sensor (``force_source`` says so). Undefined values (no contact, an empty
 window) are None (JSON null), never NaN.
 
 `health_metrics` turns arm_sim's final /diagnostics report into the run's health: protective
@@ -128,6 +131,23 @@ def compute_metrics(series: Mapping[str, Any], f_r: ArrayLike,
     force["max_abs_error_N"] = _none_if_empty(window, lambda e: np.max(np.abs(e)))
     band = np.maximum(params.settle_rel_tol * np.abs(ref), params.settle_abs_tol_N)
     force["settling_time_s"] = settling_time(t, error, band, t_contact)
+    return result
+
+
+def run_force_metrics(series: Mapping[str, Any], f_r: ArrayLike,
+                      params: MetricsParams = MetricsParams()) -> Dict[str, Any]:
+    """`compute_metrics` on the true contact force (series 'contact_t', 'force_true') with
+    ``force_measured`` on the sensor's (series 't', 'force'), or on the sensor's alone when the
+    bag has no true force. A per-sample f_r goes with the sensor's time axis; both traces must
+    then have the same length."""
+    measured = compute_metrics(series, f_r, params)
+    true_t = np.asarray(series.get("contact_t", []), dtype=float)
+    if true_t.size == 0:
+        measured["force_source"] = "/ft_sensor/wrench"
+        return measured
+    result = compute_metrics({"t": true_t, "force": series["force_true"]}, f_r, params)
+    result["force_source"] = "/contact/wrench"
+    result["force_measured"] = measured["force"]
     return result
 
 

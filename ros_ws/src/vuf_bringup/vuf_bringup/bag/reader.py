@@ -20,7 +20,7 @@ from mcap_ros2.decoder import DecoderFactory
 from vuf_msgs_py import state_layout
 from vuf_msgs_py.schema import SchemaNotFoundError, ros2msg_schema
 from vuf_msgs_py.topics import (
-    EE_POSE, IMPEDANCE_STATE, JOINT_STATES, OFFSET, REFERENCE_POSE, SURFACE, TORQUE_CMD, WRENCH,
+    CONTACT_WRENCH, EE_POSE, IMPEDANCE_STATE, JOINT_STATES, OFFSET, REFERENCE_POSE, SURFACE, TORQUE_CMD, WRENCH,
 )
 
 from .metadata import METADATA_FILE, read_metadata_yaml
@@ -201,16 +201,16 @@ def _installed_schema(name: str) -> Optional[bytes]:
 # -- our topics as numpy series --------------------------------------------------------------
 
 _POSITION_TOPICS = {EE_POSE: "ee", REFERENCE_POSE: "reference"}
-_SERIES_TOPICS = (WRENCH, EE_POSE, SURFACE, OFFSET, IMPEDANCE_STATE, REFERENCE_POSE, JOINT_STATES, TORQUE_CMD)
+_SERIES_TOPICS = (WRENCH, CONTACT_WRENCH, EE_POSE, SURFACE, OFFSET, IMPEDANCE_STATE, REFERENCE_POSE, JOINT_STATES, TORQUE_CMD)
 RESERVED_KEYS = frozenset({
-    "t", "force", "ee_t", "ee_x", "ee_y", "ee_z", "surface_t", "x_e", "offset_t", "offset_x", "offset_y",
+    "t", "force", "contact_t", "force_true", "ee_t", "ee_x", "ee_y", "ee_z", "surface_t", "x_e", "offset_t", "offset_x", "offset_y",
     "offset_z", "state_t", "reference_t", "reference_x", "reference_y", "reference_z", "joint_t",
     "joint_names", "joint_position", "joint_velocity", "joint_effort", "torque_t", "torque_cmd",
 })
 
 
 _GROUPS = {
-    "t": ("force",), "ee_t": ("ee_x", "ee_y", "ee_z"), "surface_t": ("x_e",),
+    "t": ("force",), "contact_t": ("force_true",), "ee_t": ("ee_x", "ee_y", "ee_z"), "surface_t": ("x_e",),
     "offset_t": ("offset_x", "offset_y", "offset_z"), "state_t": (),
     "reference_t": ("reference_x", "reference_y", "reference_z"),
     "joint_t": ("joint_position", "joint_velocity", "joint_effort"), "torque_t": ("torque_cmd",),
@@ -235,7 +235,8 @@ def _matrix(rows: List[List[float]]) -> np.ndarray:
 def load_series(bag: Union[PathLike, BagReader]) -> Dict[str, np.ndarray]:
     """Numpy arrays of our topics, each topic with its own time axis (header stamp, s).
 
-    Keys: t, force (wrench force.x); ee_t, ee_x/y/z; surface_t, x_e; offset_t, offset_x/y/z;
+    Keys: t, force (measured: /ft_sensor/wrench force.x); contact_t, force_true (the true
+    contact force: /contact/wrench force.x; empty in bags from before issue 18); ee_t, ee_x/y/z; surface_t, x_e; offset_t, offset_x/y/z;
     state_t (the state's "t" label, else its recorded stamp) and one array per other
     /impedance/state label (d, k, alpha, f_r, ...); reference_t,
     reference_x/y/z; joint_t, joint_names, joint_position/velocity/effort (N×n); torque_t,
@@ -256,6 +257,9 @@ def load_series(bag: Union[PathLike, BagReader]) -> Dict[str, np.ndarray]:
         if topic == WRENCH:
             cols["t"].append(t)
             cols["force"].append(msg.wrench.force.x)
+        elif topic == CONTACT_WRENCH:
+            cols["contact_t"].append(t)
+            cols["force_true"].append(msg.wrench.force.x)
         elif topic in _POSITION_TOPICS:
             prefix = _POSITION_TOPICS[topic]
             cols[f"{prefix}_t"].append(t)

@@ -207,14 +207,14 @@ def bag_plot(args: argparse.Namespace) -> int:
 
 @verb
 def bag_metrics(args: argparse.Namespace) -> int:
-    from ..analysis.metrics import compute_metrics
+    from ..analysis.metrics import run_force_metrics
 
     series, f_r, scenario, strategy, info = _run(args)
     if series["t"].size == 0:
         raise CliError(f"{args.bag_path} holds no /ft_sensor/wrench message: no force trace to measure")
     result: Dict[str, Any] = {"bag": str(args.bag_path), "scenario": scenario, "strategy": strategy,
                               "f_r": f_r, "bag_duration_s": info["duration_ns"] * 1e-9}
-    result.update(compute_metrics(series, f_r))
+    result.update(run_force_metrics(series, f_r))
     print(json.dumps(result, indent=2))
     return 0
 

@@ -8,7 +8,7 @@ environment:
   x_e: 0.4
   k_e: 320.0
   c_e: 0.0
-sensor: {noise_std: 0.0, bias: 0.0, cutoff_hz: 0.0, seed: 0}
+sensor: {noise_std: 0.0, bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], cutoff_hz: 0.0, seed: 0}
 task:
   f_r: 5.0
   speed: 0.02

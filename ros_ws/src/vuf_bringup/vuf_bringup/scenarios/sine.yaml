@@ -11,7 +11,7 @@ environment:
   c_e: 0.0
   amplitude: 0.01
   wavelength: 0.2
-sensor: {noise_std: 0.0, bias: 0.0, cutoff_hz: 0.0, seed: 0}
+sensor: {noise_std: 0.0, bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], cutoff_hz: 0.0, seed: 0}
 task:
   f_r: 5.0
   speed: 0.02
