@@ -42,7 +42,7 @@ class CoreRunResult:
 
 def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None) -> CoreRunResult:
     run = scenario.run
-    stage = ImpedanceStage(scenario.controller)
+    stage = ImpedanceStage(scenario.controller, ft_params=scenario.ft)
     sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
                                                            initial_positions=tuple(initial_positions(scenario)),
                                                            force_reflex=force_reflex(stage.safety_params)))
@@ -67,7 +67,8 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
             writer.write(topics.JOINT_STATES, joints, t_ns)
             writer.write(topics.CLOCK_TOPIC, cdr.clock(t_ns), t_ns)
             p = out.tool_position.tolist()
-            writer.write(topics.EE_POSE, cdr.pose_stamped(t_ns, p, quaternion_from_matrix(out.tool_rotation)), t_ns)
+            pose = cdr.pose_stamped(t_ns, p, quaternion_from_matrix(out.tool_rotation))
+            writer.write(topics.EE_POSE, pose, t_ns)
             writer.write(topics.SURFACE, cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])), t_ns)
             c = out.wrench_true.tolist()
             writer.write(topics.CONTACT_WRENCH, cdr.wrench_stamped(t_ns, c[:3], c[3:]), t_ns)
@@ -75,7 +76,9 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
                 write(topics.DIAGNOSTICS, _diagnostics(sim), t_ns)
             # impedance_controller: the wrench as it reads it → offset and state
             seen = cdr.read_wrench_stamped(wrench)
-            values = stage.step(messages.seconds(seen.t_ns), seen.values[0], run.dt, seen.values)
+            rotation = messages.matrix_from_quaternion(cdr.read_pose_stamped(pose).values[3:]) \
+                if scenario.ft.tool_pose else None
+            values = stage.step(messages.seconds(seen.t_ns), seen.values[0], run.dt, seen.values, rotation)
             writer.write(topics.OFFSET, cdr.vector3_stamped(t_ns, (values["delta_x"], 0.0, 0.0)), t_ns)
             writer.write(topics.IMPEDANCE_STATE, cdr.float64_multi_array(*state_layout.pack(values)), t_ns)
             # ik_pid: joint state + offset → torque

@@ -86,7 +86,9 @@ def force_reflex(safety: SafetyParams = SafetyParams()) -> float:
 def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     """The ros__parameters of each node for this scenario (written as --params-file YAML)."""
     run = scenario.run
-    matches = [f"{topics.WRENCH}=2", f"{topics.JOINT_STATES}=2", f"{topics.CLOCK_TOPIC}=3", f"{topics.EE_POSE}=1",
+    ee_pose_readers = 2 if scenario.ft.tool_pose else 1  # the recorder, and the controller when it pairs poses
+    matches = [f"{topics.WRENCH}=2", f"{topics.JOINT_STATES}=2", f"{topics.CLOCK_TOPIC}=3",
+               f"{topics.EE_POSE}={ee_pose_readers}",
                f"{topics.SURFACE}=1", f"{topics.CONTACT_WRENCH}=1", f"{topics.DIAGNOSTICS}=1", f"{topics.TORQUE_CMD}=1"]
     plant = _section_values(scenario.plant, "plant")
     # Real-time mode: the loop under SCHED_FIFO; the recorder one level below it, so it yields to
@@ -102,6 +104,7 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
                     "sensor": _section_values(scenario.sensor, "sensor"), **sched},
         "impedance_controller": {"use_sim_time": True, "dt": run.dt,
                                  **_section_values(scenario.controller, "controller"),
+                                 "ft": _section_values(scenario.ft, "ft"),
                                  "wait_for_matches": [f"{topics.OFFSET}=2", f"{topics.IMPEDANCE_STATE}=1"], **sched},
         "ik_pid": {"use_sim_time": True, "dt": run.dt, "lockstep": run.mode == "lockstep",
                    "reference": _section_values(scenario.reference_params(), "reference"),

@@ -20,6 +20,7 @@ from vuf_arm_sim.environment import EnvironmentParams
 from vuf_arm_sim.model import PRECONTACT_GAP, START_Y, START_Z
 from vuf_arm_sim.plant import PlantParams
 from vuf_arm_sim.sensor import SensorParams
+from vuf_controller.ft_compensation import FtParams
 from vuf_controller.ik import IKParams
 from vuf_controller.params import ControllerParams
 from vuf_controller.pid import PIDParams
@@ -59,6 +60,7 @@ class RunParams:
 SECTIONS: Dict[str, Any] = {
     "environment": EnvironmentParams, "sensor": SensorParams, "task": TaskParams,
     "controller": ControllerParams, "plant": PlantParams, "pid": PIDParams, "ik": IKParams,
+    "ft": FtParams,  # the controller's F/T zeroing and tool gravity compensation
 }
 _NOT_IN_SCENARIO = {"plant": ("environment", "sensor")}  # nested dataclasses set by their own sections
 
@@ -73,6 +75,7 @@ class Scenario:
     plant: PlantParams
     pid: PIDParams
     ik: IKParams
+    ft: FtParams = field(default_factory=FtParams)
     source: str = ""
 
     @property

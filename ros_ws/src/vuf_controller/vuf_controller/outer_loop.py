@@ -2,12 +2,15 @@
 labelled state out. The impedance_controller node and the core backend both use it, so the
 safety logic (`safety.py`) runs in the same order in both backends:
 
-    screen the sample → supervise (hold, latch, stale) → strategy step or retract → output check
+    screen the sample → zeroing / tool gravity compensation (ft_compensation.py) → supervise
+    (hold, latch, stale) → strategy step, hold while zeroing, or retract → output check
 
 While a fault is latched or the input is stale the strategy is not stepped (its integrators
 would wind up on a force that is not there); Δx follows the retract ramp. When the input is
 fresh again (or the fault was reset) the strategy restarts from its initial state at the
-retracted Δx. Nothing non-finite or out of bounds leaves `step`: a non-finite strategy result
+retracted Δx. While the sensor is being zeroed (start-up, ~/zero_ft) the strategy is not stepped and Δx is
+held: a real controller tares its sensor standing still, and a strategy stepped on a force
+that is not yet known would move the tool. Nothing non-finite or out of bounds leaves `step`: a non-finite strategy result
 or |Δx| > delta_x_limit keeps the last good Δx and restarts the strategy there (`fault` = 1
 for that sample).
 """
@@ -17,14 +20,38 @@ import math
 from dataclasses import fields, replace
 from typing import Dict, Optional, Sequence, Tuple
 
+import numpy as np
 from vuf_msgs_py.state_layout import IMPEDANCE_STATE_LABELS, STRATEGY_IDS
 
+from . import ft_compensation as ft
 from . import safety, strategies
+from .ft_compensation import FtParams
 from .params import ControllerParams
+
+_FT_AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
+_EYE = np.eye(3)
 
 
 # ControllerOutput.values() builds the same dict with dataclasses.asdict, ~55 us a step here
 _OUTPUT_FIELDS = tuple(f.name for f in fields(strategies.ControllerOutput) if f.name != "strategy")
+
+
+def _screen_rotation(R: np.ndarray) -> str:
+    """Why the tool rotation cannot be used ("" = it can): a finite proper rotation (3, 3)."""
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        return f"bad tool rotation {R.tolist()}: expected a finite 3x3 matrix"
+    if not np.allclose(R @ R.T, _EYE, atol=1e-6) or np.linalg.det(R) < 0.0:
+        return "bad tool rotation: not orthonormal with det +1 (a non-unit /ee_pose quaternion?)"
+    return ""
+
+
+def _ft_values(out: ft.FtOutput, f_measured: float, zeroings: int) -> Dict[str, float]:
+    """The F/T labels of /impedance/state from one compensation step."""
+    values = {"f_measured": float(f_measured), "ft_zeroing": float(out.zeroing), "ft_zeroings": float(zeroings)}
+    for i, axis in enumerate(_FT_AXES):
+        values[f"ft_bias_{axis}"] = float(out.bias[i])
+        values[f"ft_weight_{axis}"] = float(out.weight[i])
+    return values
 
 
 def _rest_values(params: ControllerParams) -> Dict[str, float]:
@@ -40,12 +67,18 @@ class ImpedanceStage:
     takes effect at the next sample). Replacing them never touches the safety state: a
     latched fault survives every parameter change and only `reset` (~/reset) clears it."""
 
-    def __init__(self, params: ControllerParams, safety_params: Optional[safety.SafetyParams] = None) -> None:
+    def __init__(self, params: ControllerParams, safety_params: Optional[safety.SafetyParams] = None,
+                 ft_params: Optional[FtParams] = None) -> None:
         self.params = params
         self.safety_params = safety_params or safety.SafetyParams()
+        self.ft_params = ft_params or FtParams()
+        self.ft_state = ft.initial_state(self.ft_params)
+        self.ft_event = ""  # what the last sample did to a zeroing window ("" = nothing)
+        self._ft_values: Dict[str, float] = {}  # the F/T labels of the last good sample
         self.state = strategies.initial_state(params)
         self.guard = safety.SafetyState()
         self.values = _rest_values(params)  # the last output (the template while retracting)
+        self.values.update(ft_zeroing=float(self.ft_state.pending > 0))
 
     @property
     def params(self) -> ControllerParams:
@@ -67,12 +100,26 @@ class ImpedanceStage:
     def dropped(self) -> int:
         return self.guard.dropped
 
-    def step(self, t: float, f: float, dt: float, wrench: Optional[Sequence[float]] = None) -> Dict[str, float]:
+    def step(self, t: float, f: float, dt: float, wrench: Optional[Sequence[float]] = None,
+             rotation: Optional[np.ndarray] = None) -> Dict[str, float]:
         """Eq. 1 / Eq. 30 for one sample of the measured force f (N) at sim time t (s); `wrench`
-        (force then torque, f = wrench[0]) is screened whole when given, else f alone."""
+        (force then torque, base axes, f = wrench[0]) is screened whole when given, else f alone.
+        `rotation` (3, 3): the sensor (tool0) frame → base at this sample; None = base axes.
+        The compensated force (ft_compensation.py) is what the strategy and the safety see."""
         sp = self.safety_params
         screened = (f,) if wrench is None else wrench
         reason = safety.screen_wrench(t, screened, self.guard.t_good, sp.f_plausible)
+        R = _EYE if rotation is None else np.asarray(rotation, dtype=float)
+        if not reason:
+            reason = _screen_rotation(R)
+        f_measured = f
+        self.ft_event = ""
+        if not reason:
+            w = np.array(screened if wrench is not None else (f, 0.0, 0.0, 0.0, 0.0, 0.0), dtype=float)
+            self.ft_state, ft_out = ft.step(self.ft_state, ft.FtInputs(w, R), self.ft_params, dt)
+            self.ft_event = ft_out.event
+            f = float(ft_out.wrench[0])
+            self._ft_values = _ft_values(ft_out, f_measured, self.ft_state.zeroings)
         before = self.guard
         self.guard = guard = safety.supervise(before, t, f, reason, self.values["delta_x"], sp,
                                               self.params.contact_force, self.params.delta_x_limit)
@@ -80,6 +127,8 @@ class ImpedanceStage:
             return self._retracting(t, guard.f_held, reason)
         if before.retract is not None:  # fresh input again, or the fault was reset
             self.state = replace(strategies.initial_state(self.params), delta_x=before.retract.x)
+        if self.ft_state.pending or self.ft_event.startswith("zeroed"):  # taring: Δx held
+            return self._holding(t, guard.f_held, reason)
         inputs = strategies.ControllerInputs(f=guard.f_held)
         try:
             self.state, out = strategies.step(self.state, inputs, self.params, dt)
@@ -87,7 +136,7 @@ class ImpedanceStage:
             return self._numerical_fault(t)
         values = {name: float(getattr(out, name)) for name in _OUTPUT_FIELDS}
         strategy_id = STRATEGY_IDS.get(out.strategy, STRATEGY_IDS[self.params.strategy])
-        values.update(t=t, strategy_id=float(strategy_id), stale=0.0, dropped=float(guard.dropped))
+        values.update(t=t, strategy_id=float(strategy_id), stale=0.0, dropped=float(guard.dropped), **self._ft_values)
         if reason:
             values["input_ok"] = 0.0
         limit = self.params.delta_x_limit
@@ -112,6 +161,16 @@ class ImpedanceStage:
         self.guard = guard
         return self._retracting(t, guard.f_held, "no sample")
 
+    def zero_ft(self) -> Tuple[bool, str]:
+        """~/zero_ft: start a zeroing window unless the tool is in contact (the last compensated
+        force above contact_force, or a fault's retract still running): (accepted, message)."""
+        f, limit = self.values["f"], self.params.contact_force
+        in_contact = f"f = {f:.3f} N > contact_force {limit:g} N" if f > limit else ""
+        if not in_contact and self.guard.retract is not None:
+            in_contact = "retracting (fault or stale input): wait until the retract is over"
+        self.ft_state, ok, message = ft.request_zero(self.ft_state, self.ft_params, in_contact)
+        return ok, message
+
     def reset(self) -> Tuple[bool, str]:
         """~/reset: clear a latched fault (see `safety.reset`)."""
         self.guard, ok, message = safety.reset(self.guard, self.safety_params)
@@ -120,9 +179,19 @@ class ImpedanceStage:
     def status(self, t: float) -> Tuple[int, str]:
         return safety.status(self.guard, t, self.safety_params)
 
+    def _holding(self, t: float, f: float, reason: str) -> Dict[str, float]:
+        """A sample of a zeroing window: the strategy is not stepped, Δx stays where it is."""
+        values = dict(self.values)
+        values.update(t=t, delta_xd=0.0, f=f, e=values["f_r"] - f, f_dot=0.0, ec=0.0,
+                      input_ok=0.0 if reason else 1.0, stale=0.0, fault=float(bool(self.guard.fault)),
+                      dropped=float(self.guard.dropped), **self._ft_values)
+        self.values = values
+        return values
+
     def _retracting(self, t: float, f: float, reason: str) -> Dict[str, float]:
         r = self.guard.retract
         values = dict(self.values)
+        values.update(self._ft_values)
         limit = self.params.delta_x_limit
         x = min(max(r.x, -limit), limit)
         rate = -self.safety_params.retract_speed if x < values["delta_x"] else 0.0

@@ -310,6 +310,11 @@ def read_wrench_stamped(data: bytes) -> Stamped:
     return read_stamped(data, "geometry_msgs/msg/WrenchStamped", 6)
 
 
+def read_pose_stamped(data: bytes) -> Stamped:
+    """values = (px, py, pz, qx, qy, qz, qw)."""
+    return read_stamped(data, "geometry_msgs/msg/PoseStamped", 7)
+
+
 def read_vector3_stamped(data: bytes) -> Stamped:
     return read_stamped(data, "geometry_msgs/msg/Vector3Stamped", 3)
 

@@ -94,6 +94,19 @@ def quaternion_from_matrix(r) -> Tuple[float, float, float, float]:
     return x, y, z, w
 
 
+def matrix_from_quaternion(q: Sequence[float]) -> "list":
+    """The rotation matrix (3 rows) of a quaternion (x, y, z, w), normalised first (a message's
+    quaternion is unit only to its float precision); ValueError for a zero or non-finite one."""
+    x, y, z, w = (float(v) for v in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not (math.isfinite(n) and n > 1e-9):
+        raise ValueError(f"quaternion {list(q)} has no rotation (norm {n!r})")
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return [[1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]]
+
+
 def pose(t_ns: int, position: Sequence[float], rotation) -> object:
 
     x, y, z, w = quaternion_from_matrix(rotation)
