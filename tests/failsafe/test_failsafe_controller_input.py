@@ -48,7 +48,9 @@ def test_bad_samples_held_and_stale_input_retracts(launch, ros_probe):
                                                     if s.name == "impedance_controller"), qos_for(topics.DIAGNOSTICS))
     pub_wrench = node.create_publisher(WrenchStamped, topics.WRENCH, qos_for(topics.WRENCH))
     pub_clock = node.create_publisher(Clock, topics.CLOCK_TOPIC, qos_for(topics.CLOCK_TOPIC))
+    # no /ee_pose and a force from the first sample: no pose pairing, no zeroing at start-up
     launch.start("impedance_controller", "-p", "use_sim_time:=true", "-p", "strategy:=constant",
+                 "-p", "ft.tool_pose:=false", "-p", "ft.zero_on_start:=false",
                  "-p", "wait_for_matches:=['/impedance/offset=1', '/impedance/state=1', '/diagnostics=1']")
     _spin_until(executor, lambda: pub_wrench.get_subscription_count() >= 1 and pub_clock.get_subscription_count() >= 1,
                 20.0, "the controller's subscriptions")

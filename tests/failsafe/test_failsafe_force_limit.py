@@ -50,7 +50,7 @@ def test_force_above_f_max_retracts_and_latches_until_reset(launch, ros_probe):
                  "-p", f"f_max:={F_MAX}",
                  "-p", "wait_for_matches:=['/impedance/offset=1', '/impedance/state=1', '/diagnostics=1']")
     launch.start("ik_pid", "-p", "use_sim_time:=true")
-    launch.start("arm_sim", "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/ft_sensor/wrench=1']")
+    launch.start("arm_sim", "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/ft_sensor/wrench=1', '/ee_pose=1']")
     _spin_until(executor, lambda: any(s["fault"] for s in states), 30.0, "the fault")
     first = next(i for i, s in enumerate(states) if s["fault"])
     t0, x0 = states[first]["t"], states[first - 1]["delta_x"]

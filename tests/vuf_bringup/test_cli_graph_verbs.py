@@ -25,7 +25,7 @@ SERVICE_TYPES = {"describe_parameters": "rcl_interfaces/srv/DescribeParameters",
                  "list_parameters": "rcl_interfaces/srv/ListParameters",
                  "set_parameters": "rcl_interfaces/srv/SetParameters",
                  "set_parameters_atomically": "rcl_interfaces/srv/SetParametersAtomically",
-                 "reset": "std_srvs/srv/Trigger"}
+                 "reset": "std_srvs/srv/Trigger", "zero_ft": "std_srvs/srv/Trigger"}
 
 
 def run_together(*commands: tuple, timeout: float = 60.0) -> list:
@@ -62,7 +62,8 @@ def controller(launch, ros_probe):
 
 def expected_node_info() -> str:
     name = "/impedance_controller"
-    services = sorted((f"{name}/{s}", SERVICE_TYPES[s]) for s in (*PARAM_SERVICES, "reset"))
+    services = sorted((f"{name}/{s}", SERVICE_TYPES[s])
+                      for s in (*PARAM_SERVICES, "reset", "zero_ft"))
     publishers = sorted([(topics.OFFSET, topics.TOPICS[topics.OFFSET].type),
                          (topics.IMPEDANCE_STATE, topics.TOPICS[topics.IMPEDANCE_STATE].type),
                          (topics.DIAGNOSTICS, topics.TOPICS[topics.DIAGNOSTICS].type),
@@ -72,21 +73,23 @@ def expected_node_info() -> str:
     def section(title, entries):
         return [f"  {title}:", "\n".join(f"    {n}: {t}" for n, t in entries)]
 
-    lines = [name, *section("Subscribers", [(topics.WRENCH, topics.TOPICS[topics.WRENCH].type)]),
+    lines = [name, *section("Subscribers", [(topics.EE_POSE, topics.TOPICS[topics.EE_POSE].type),
+                                            (topics.WRENCH, topics.TOPICS[topics.WRENCH].type)]),
              *section("Publishers", publishers), *section("Service Servers", services),
              *section("Service Clients", []), *section("Action Servers", []), *section("Action Clients", [])]
     return "\n".join(lines) + "\n"
 
 
 def test_graph_verbs_print_ros2cli_text(controller):
-    node_info, missing, info, info_v, services, services_t, call = run_together(
+    node_info, missing, info, info_v, services, services_t, call, zero = run_together(
         ("node", "info", "/impedance_controller"),
         ("node", "info", "/no_such_node", "--timeout", "1"),
         ("topic", "info", topics.OFFSET),
         ("topic", "info", "-v", topics.OFFSET),
         ("service", "list"),
         ("service", "list", "-t"),
-        ("service", "call", "/impedance_controller/reset", "std_srvs/srv/Trigger"))
+        ("service", "call", "/impedance_controller/reset", "std_srvs/srv/Trigger"),
+        ("service", "call", "/impedance_controller/zero_ft", "std_srvs/srv/Trigger"))
     assert node_info[0] == 0, node_info[2]
     assert node_info[1] == expected_node_info()
     assert missing[0] == 1 and missing[2] == "Unable to find node '/no_such_node'\n"
@@ -101,7 +104,7 @@ def test_graph_verbs_print_ros2cli_text(controller):
     assert endpoint[6:9] == ["QoS profile:", "  Reliability: RELIABLE", "  History (Depth): UNKNOWN"]
     assert blocks[3:] == ["Subscription count: 0", ""]
 
-    mine = [f"/impedance_controller/{s}" for s in sorted((*PARAM_SERVICES, "reset"))]
+    mine = [f"/impedance_controller/{s}" for s in sorted((*PARAM_SERVICES, "reset", "zero_ft"))]
     listed = services[1].splitlines()
     assert [s for s in listed if s.startswith("/impedance_controller/")] == mine
     assert not any(s.startswith("/_") for s in listed), "hidden services only with --include-hidden-services"
@@ -111,6 +114,10 @@ def test_graph_verbs_print_ros2cli_text(controller):
     assert call[0] == 0, call[2]
     assert call[1].endswith("requester: making request: std_srvs.srv.Trigger_Request()\n\n"
                             "response:\nstd_srvs.srv.Trigger_Response(success=True, message='no fault latched')\n\n")
+    # no wrench yet: the start-up zeroing waits for its first sample, a second one is refused
+    assert zero[0] == 0, zero[2]
+    assert zero[1].endswith("response:\nstd_srvs.srv.Trigger_Response(success=False, message='refused: a zeroing "
+                            "is already running (0 of 50 samples)')\n\n")
 
 
 def test_service_call_refusals_word_it_like_ros2(ros_domain):

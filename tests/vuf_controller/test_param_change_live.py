@@ -33,7 +33,7 @@ def test_live_changes(launch, ros_probe):
     launch.start("impedance_controller", "-p", "use_sim_time:=true", "-p", "strategy:=constant", "-p", "d:=40.0",
                  "-p", "wait_for_matches:=['/impedance/offset=1', '/impedance/state=1']")
     launch.start("ik_pid", "-p", "use_sim_time:=true")
-    launch.start("arm_sim", "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/ft_sensor/wrench=1']")
+    launch.start("arm_sim", "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/ft_sensor/wrench=1', '/ee_pose=1']")
     client = AsyncParameterClient(node, "impedance_controller")
     _spin_until(executor, lambda: client.services_are_ready(), 20.0, "parameter services")
     _spin_until(executor, lambda: len(states) > 50, 30.0, "controller states")

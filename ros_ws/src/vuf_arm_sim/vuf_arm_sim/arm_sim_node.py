@@ -67,7 +67,7 @@ class ArmSimNode(Node):
         self.params.listeners.append(self._on_params)
         self.sim = ArmSimulation(self._plant_params(), self.params[""])
         self.finished = False
-        # Publishers (critical path first: the wrench and joint states start the chain)
+        # Publishers (critical path first: the wrench, its tool pose and the joint states start the chain)
         self.pub_wrench = self._publisher(WrenchStamped, topics.WRENCH)
         self.pub_joints = self._publisher(JointState, topics.JOINT_STATES)
         self.pub_clock = self._publisher(Clock, topics.CLOCK_TOPIC)
@@ -256,10 +256,10 @@ class ArmSimNode(Node):
         if len(self.published_at) > 16:
             del self.published_at[next(iter(self.published_at))]
         self.pub_wrench.publish(cdr.wrench_stamped(t_ns, w[:3], w[3:]))
+        p = out.tool_position.tolist()  # the pose next: the controller pairs it with the wrench
+        self.pub_pose.publish(cdr.pose_stamped(t_ns, p, messages.quaternion_from_matrix(out.tool_rotation)))
         self.pub_joints.publish(cdr.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau))
         self.pub_clock.publish(cdr.clock(t_ns))
-        p = out.tool_position.tolist()
-        self.pub_pose.publish(cdr.pose_stamped(t_ns, p, messages.quaternion_from_matrix(out.tool_rotation)))
         self.pub_surface.publish(cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])))
         c = out.wrench_true.tolist()
         self.pub_contact.publish(cdr.wrench_stamped(t_ns, c[:3], c[3:]))

@@ -12,14 +12,23 @@ stops while the clock goes on is answered, at each tick, with the retract offset
 the clock. (In lockstep the wrench and the clock come from arm_sim together: a missing wrench
 stalls the clock as well, so nothing becomes stale in sim time.) /diagnostics: on every change
 of condition and every 1 s of sim time while one lasts; nothing in a healthy run.
+
+F/T zeroing and tool gravity compensation (ft_compensation.py, parameters ``ft.*``): with
+``ft.tool_pose`` (default) each wrench is answered once the /ee_pose of the same stamp is there
+(exact-stamp pairing: deterministic in lockstep; arm_sim publishes the pose with the wrench).
+The sensor is zeroed on the first ``ft.zero_samples`` samples (``ft.zero_on_start``) and on
+``~/zero_ft`` (std_srvs/Trigger), which is refused while in contact with the reason; while a
+zeroing runs the strategy holds its offset. Zeroings are logged with the estimate; the bias
+and weight removed from each sample are on /impedance/state (``ft_*`` labels).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Tuple
+from typing import Dict, Tuple
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -31,8 +40,11 @@ from vuf_msgs_py.runtime import (MatchGate, SchedulingParams, configure_scheduli
                                  run_node)
 
 from . import safety
+from .ft_compensation import FtParams
 from .outer_loop import ImpedanceStage
 from .params import ControllerParams
+
+MAX_UNPAIRED = 500  # wrenches (or poses) waiting for their partner; older ones are dropped, counted
 
 
 @dataclass(frozen=True)
@@ -45,7 +57,7 @@ class ImpedanceNodeParams:
 
 
 PARAMETER_GROUPS = (("node", "", ImpedanceNodeParams()), ("controller", "", ControllerParams()),
-                    ("safety", "", safety.SafetyParams()), ("sched", "", SchedulingParams()))
+                    ("safety", "", safety.SafetyParams()), ("ft", "ft", FtParams()), ("sched", "", SchedulingParams()))
 
 
 class ImpedanceControllerNode(Node):
@@ -54,8 +66,9 @@ class ImpedanceControllerNode(Node):
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.params.listeners.append(self._on_params)
-        self.stage = ImpedanceStage(self.params["controller"], self.params["safety"])
-        self.pending = []  # samples that came before the gate opened
+        self.stage = ImpedanceStage(self.params["controller"], self.params["safety"], self.params["ft"])
+        self.pending = []  # samples not answered yet: before the gate opened, or waiting for their pose
+        self.poses: Dict[int, np.ndarray] = {}  # stamp -> tool rotation, waiting for the wrench of that stamp
         self.diag_gate = safety.DiagnosticsGate()
         self.last_out_ns = -1  # stamp of the last answer (the watchdog answers each tick once)
         # Publishers
@@ -68,11 +81,15 @@ class ImpedanceControllerNode(Node):
                               parse_match_requirements(self.params["node"].wait_for_matches))
         # Subscriptions
         self.create_subscription(WrenchStamped, topics.WRENCH, self._on_wrench, qos_for(topics.WRENCH), raw=True)
+        if self.params["ft"].tool_pose:
+            self.create_subscription(PoseStamped, topics.EE_POSE, self._on_pose, qos_for(topics.EE_POSE), raw=True)
         # Services
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(Trigger, "~/zero_ft", self._on_zero_ft)
         # Timers (sim time with use_sim_time)
         self.create_timer(0.002, self._on_tick)
         safety.refuse_unknown_parameters(self)
+        self._log_ft_setup()
         # Scheduling last: threads started during set-up stay on the normal scheduler
         self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
 
@@ -83,6 +100,9 @@ class ImpedanceControllerNode(Node):
             self.stage.params = self.params["controller"]
         if "safety" in updated:
             self.stage.safety_params = self.params["safety"]
+        if "ft" in updated:
+            self.stage.ft_params = self.params["ft"]
+            self._log_ft_setup()
         if self.stage.fault and ("controller" in updated or "safety" in updated):
             self.get_logger().warning(f"parameters changed; the force fault stays latched until ~/reset "
                                       f"({self.stage.fault})")
@@ -94,21 +114,60 @@ class ImpedanceControllerNode(Node):
             self.stage.drop(f"unreadable wrench: {err}")
             return
         self.pending.append((msg.t_ns, msg.values))
+        if len(self.pending) > MAX_UNPAIRED:
+            stamp, _ = self.pending.pop(0)
+            self.stage.drop(f"no /ee_pose with the stamp {messages.seconds(stamp):.6f} s of this wrench")
+        self._drain()
+
+    def _on_pose(self, data: bytes) -> None:
+        try:
+            msg = cdr.read_pose_stamped(data)
+        except ValueError as err:
+            self.get_logger().warning(f"unreadable /ee_pose: {err}", throttle_duration_sec=1.0)
+            return
+        try:
+            rotation = np.array(messages.matrix_from_quaternion(msg.values[3:]))
+        except ValueError:  # paired all the same: the stage drops that wrench with the reason
+            rotation = np.full((3, 3), np.nan)
+        self.poses[msg.t_ns] = rotation
+        if len(self.poses) > MAX_UNPAIRED:
+            del self.poses[min(self.poses)]
         self._drain()
 
     def _drain(self) -> None:
         if not self.pending or not self.gate.ready():
             return
         dt = self.params["node"].dt
+        paired = self.params["ft"].tool_pose
+        answered = 0
         for stamp, wrench in self.pending:
-            t = messages.seconds(stamp)
+            rotation = self.poses.pop(stamp, None) if paired else None
+            if paired and rotation is None:
+                if not self.poses or max(self.poses) < stamp:
+                    break  # its pose is not there yet: answer in stamp order when it comes
+                # poses come in stamp order on one reliable topic: a later one means this one is lost
+                # (published before our subscription matched): the wrench cannot be compensated
+                self.stage.drop(f"no /ee_pose with the stamp {messages.seconds(stamp):.6f} s of this wrench")
+                answered += 1
+                continue
             latched = self.stage.fault
-            values = self.stage.step(t, wrench[0], dt, wrench)
+            values = self.stage.step(messages.seconds(stamp), wrench[0], dt, wrench, rotation)
             if self.stage.fault and not latched:  # the log says it, not only /diagnostics
                 self.get_logger().error(f"force fault latched: {self.stage.fault}; retracting along -x "
                                         f"until ~/reset")
+            if self.stage.ft_event:  # one call site per severity: rclpy refuses a site that changes it
+                text = f"F/T sensor at t = {messages.seconds(stamp):.3f} s: {self.stage.ft_event}"
+                if "aborted" in self.stage.ft_event:
+                    self.get_logger().warning(text)
+                else:
+                    self.get_logger().info(text)
             self._publish(stamp, values)
-        self.pending.clear()
+            answered += 1
+        if answered:
+            last = self.pending[answered - 1][0]
+            del self.pending[:answered]
+            for old in [s for s in self.poses if s <= last]:  # poses of wrenches that never came
+                del self.poses[old]
 
     def _on_tick(self) -> None:
         self._drain()
@@ -141,6 +200,22 @@ class ImpedanceControllerNode(Node):
                   "fault": g.fault or "none", "delta_x": v["delta_x"], "f": v["f"],
                   "input_timeout_s": self.stage.safety_params.input_timeout, "f_max_N": self.stage.safety_params.f_max}
         self.pub_diag.publish(messages.diagnostic_array(stamp, [("impedance_controller", level, text, values)]))
+
+    def _log_ft_setup(self) -> None:
+        p = self.params["ft"]
+        weight = (f"tool gravity compensation m = {p.tool_mass:g} kg, centre of mass {list(p.tool_com)} m "
+                  f"(tool0)" if p.tool_mass > 0.0 else "no tool gravity compensation (ft.tool_mass = 0)")
+        frame = "sensor frame from /ee_pose" if p.tool_pose else "sensor frame = base_link axes (ft.tool_pose false)"
+        zero = f"zeroing on the first {p.zero_samples} samples" if p.zero_on_start else "no zeroing at start-up"
+        self.get_logger().info(f"F/T: {weight}; {frame}; {zero}; ~/zero_ft zeroes on request")
+
+    def _on_zero_ft(self, _request, response):
+        response.success, response.message = self.stage.zero_ft()
+        if response.success:
+            self.get_logger().info(f"~/zero_ft: {response.message}")
+        else:
+            self.get_logger().warning(f"~/zero_ft: {response.message}")
+        return response
 
     def _on_reset(self, _request, response):
         latched = self.stage.fault
