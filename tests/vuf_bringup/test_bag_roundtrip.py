@@ -45,6 +45,9 @@ def build(topic: str, i: int):
     elif topic == "/ft_sensor/wrench":
         stamp(msg, t_ns)
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = 0.5 * i, -1.0, 0.125 * i
+    elif topic == "/contact/wrench":
+        stamp(msg, t_ns)
+        msg.wrench.force.x, msg.wrench.force.y = 0.25 * i, -0.5
     elif topic in ("/ee_pose", "/reference/pose"):
         stamp(msg, t_ns)
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 0.4 + 1e-3 * i, 0.01 * i, 0.3

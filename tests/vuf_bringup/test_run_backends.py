@@ -35,7 +35,26 @@ def _expected_counts(steps: int, dt: float) -> dict:
 @pytest.mark.parametrize("strategy", ["constant", "vuf_mraic", "ftsmc"])
 @pytest.mark.parametrize("name", scenarios.shipped())
 def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
-    sc = scenarios.load(name, strategy=strategy, duration=SHORT)
+    _assert_backends_equal(scenarios.load(name, strategy=strategy, duration=SHORT), tmp_path, ros_domain)
+
+
+# a real sensor (issue 18): six-axis bias, a 0.5 kg tool, noise and a random-walk drift; the
+# controller zeroes at start-up and compensates the tool from the /ee_pose paired by stamp
+REAL_SENSOR = ["sensor.bias=[0.5, -0.3, 0.8, 0.02, -0.01, 0.03]", "sensor.tool_mass=0.5",
+               "sensor.tool_com=[0.01, 0.0, 0.05]", "sensor.noise_std=0.02", "sensor.seed=7",
+               "sensor.drift_walk=[0.01, 0.01, 0.01, 0.001, 0.001, 0.001]",
+               "ft.tool_mass=0.5", "ft.tool_com=[0.01, 0.0, 0.05]"]
+
+
+def test_ros_and_core_backends_equal_with_a_real_sensor(tmp_path, ros_domain):
+    sc = scenarios.load("incline", REAL_SENSOR, strategy="vuf_mraic", duration=SHORT)
+    _assert_backends_equal(sc, tmp_path, ros_domain)
+    a = load_series(BagReader(tmp_path / "ros" / "bag"))
+    assert np.max(np.abs(a["force"] - a["force_true"])) > 0.4, "the reading is biased"
+    assert a["ft_zeroings"][-1] == 1.0 and abs(a["ft_bias_fx"][-1] - 0.5) < 0.02, "zeroed at start-up"
+
+
+def _assert_backends_equal(sc, tmp_path, ros_domain) -> None:
     ros = GraphRun(sc, tmp_path / "ros", domain_id=ros_domain).run()
     assert ros.lost == {}, f"the orchestrator reports recorder losses {ros.lost}"
     core = run_core(sc, tmp_path / "core")
@@ -44,6 +63,7 @@ def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
     assert np.array_equal(a["t"], b["t"])
     assert np.max(np.abs(a["force"] - b["force"])) <= 1e-9
     assert np.max(np.abs(a["force"])) > 0.1, "the short run must reach contact"
+    assert len(a["force_true"]) == sc.steps and np.max(np.abs(a["force_true"] - b["force_true"])) <= 1e-9
     for key in ("offset_x", "d", "k", "ee_x", "x_e"):
         assert len(a[key]) == len(b[key]) and np.max(np.abs(a[key] - b[key])) <= 1e-9, key
     # rosbags (not our writer's library) reads the ros-backend bag: topics, types, counts

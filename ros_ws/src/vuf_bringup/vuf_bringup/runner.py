@@ -148,12 +148,16 @@ def summary(outcome: RunOutcome) -> str:
 
     lines = [f"scenario {m['scenario']}  strategy {m['strategy']}  backend {m['backend']}",
              f"  {m['duration_s']:.2f} s sim in {m['wall_time_s']:.2f} s wall ({num(m['real_time_factor'], 'x', '{:.1f}')})",
+             f"  force source          {m.get('force_source', '/ft_sensor/wrench')}"
+             + ("  (true contact force)" if m.get("force_measured") else ""),
              f"  contact at            {num(m.get('contact_time_s'), ' s', '{:.3f}', 'never')}",
              f"  steady-state error    {num(f['steady_state_error_N'], ' N')}",
              f"  rms error (t>c+2s)    {num(f['rms_error_N'], ' N')}",
              f"  max |error| (t>c+2s)  {num(f['max_abs_error_N'], ' N')}",
              f"  overshoot             {num(f['overshoot_N'], ' N')}",
              f"  settling time         {num(f['settling_time_s'], ' s', '{:.3f}', 'never')}",
+             *([f"  as measured (sensor)  steady-state error {num(m['force_measured']['steady_state_error_N'], ' N')}, "
+                f"rms {num(m['force_measured']['rms_error_N'], ' N')}"] if m.get("force_measured") else []),
              f"  guard (Sec. 3.3)      {guard_line(m.get('guard'))}",
              *([f"  domain   {outcome.domain}"] if outcome.domain else []),
              f"  peak force            {num(m.get('peak_force_N'), ' N', '{:.2f}', 'n/a')}",
