@@ -36,6 +36,17 @@ def test_force_plot_content():
     np.testing.assert_array_equal(curves["f (measured)"].get_ydata(), s["force"])
     np.testing.assert_array_equal(curves["f_r (desired)"].get_ydata(), np.full_like(s["t"], 5.0))
     assert ax.get_legend() is not None
+    assert "f (true contact)" not in curves  # a bag from before issue 18: the reading only
+
+
+def test_force_plot_shows_the_true_and_the_measured_force_and_overlays_take_the_true():
+    s = series()
+    s["contact_t"], s["force_true"] = s["t"], s["force"] - 0.5  # a sensor biased by +0.5 N
+    curves = lines(plot_force(s, 5.0, "plane", "vuf_mraic").axes[0])
+    np.testing.assert_array_equal(curves["f (true contact)"].get_ydata(), s["force_true"])
+    np.testing.assert_array_equal(curves["f (measured)"].get_ydata(), s["force"])
+    overlay = lines(plot_compare([Run(s, 5.0, "plane", "vuf_mraic")]).axes[0])
+    np.testing.assert_array_equal(overlay["f, vuf_mraic"].get_ydata(), s["force_true"])
 
 
 def test_position_and_impedance_plots():

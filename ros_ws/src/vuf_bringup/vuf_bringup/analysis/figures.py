@@ -55,6 +55,15 @@ def _reference(t: np.ndarray, f_r: Union[float, np.ndarray]) -> np.ndarray:
     return np.full(t.shape, float(f_r)) if np.ndim(f_r) == 0 else np.asarray(f_r, dtype=float)
 
 
+def contact_force(series: Mapping[str, Any]):
+    """(t, f) of the true contact force (/contact/wrench), or of the sensor's reading for a bag
+    from before issue 18 that has no true force: what overlays and the paper figures compare."""
+    true_t = _array(series, "contact_t")
+    if true_t.size:
+        return true_t, _array(series, "force_true")
+    return _array(series, "t"), _array(series, "force")
+
+
 def _no_data(ax, what: str) -> None:
     ax.text(0.5, 0.5, f"no {what} in this bag", ha="center", va="center", transform=ax.transAxes)
 
@@ -154,7 +163,7 @@ def plot_compare(runs: Sequence[Run], by: str = "scenario") -> Figure:
     for ax, (name, members) in zip(axes, groups.items()):
         references = set()
         for run in members:
-            t, f = _array(run.series, "t"), _array(run.series, "force")
+            t, f = contact_force(run.series)
             ax.plot(t, f, linewidth=1.1, label=run.label or f"f, {getattr(run, other)}")
             ref = _reference(t, run.f_r)
             key = (float(ref[0]) if ref.size and np.all(ref == ref[0]) else id(run))

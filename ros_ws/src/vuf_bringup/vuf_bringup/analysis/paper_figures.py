@@ -6,7 +6,7 @@ from typing import Any, Dict, List, Sequence, Tuple
 
 import numpy as np
 
-from .figures import _figure, save_png
+from .figures import _figure, contact_force, save_png
 
 Results = Dict[str, Dict[str, Any]]
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
@@ -29,8 +29,8 @@ def _trajectory(ax, results: Results, key: str, title: str) -> None:
 def _force(ax, results: Results, keys: Sequence[Tuple[str, str]], title: str) -> None:
     f_r = None
     for (key, label), colour in zip(keys, COLOURS):
-        s = _series(results, key)
-        ax.plot(s["t"], s["force"], color=colour, linewidth=1.1, label=f"f ({label})")
+        t, f = contact_force(_series(results, key))
+        ax.plot(t, f, color=colour, linewidth=1.1, label=f"f ({label})")
         f_r = results[key]["f_r"]
     ax.axhline(f_r, color="tab:red", linestyle="--", linewidth=1.0, label="f_r")
     ax.set_title(title)
