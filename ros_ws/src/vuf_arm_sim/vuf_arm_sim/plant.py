@@ -106,7 +106,9 @@ class PlantState:
 
 @dataclass
 class PlantOutput:
-    """What the plant shows at time t. Wrenches are applied BY the tool, base axes, force first."""
+    """What the plant shows at time t. Wrenches are in base axes, force first: the true one is
+    the wrench the tool applies to the surface, the measured one the sensor's reading (sensor.py:
+    plus the tool's weight support, bias, drift, noise, filter)."""
 
     t: float
     q: np.ndarray
