@@ -31,7 +31,8 @@ its own generator (seed, 1), so switching drift on leaves the noise sequence as 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Optional, Tuple
 
 import numpy as np
@@ -40,6 +41,16 @@ from .environment import validate_fields
 
 AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 _ZERO6 = (0.0,) * 6
+
+
+def _float_tuples(params: object, names: Tuple[str, ...]) -> None:
+    """Arrays given as lists or with integers ((0, 0, 0.05)) stored as tuples of floats, the
+    parameter type; anything else is left for `validate` to refuse."""
+    for name in names:
+        value = getattr(params, name)
+        if isinstance(value, (tuple, list)) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                    for v in value):
+            object.__setattr__(params, name, tuple(float(v) for v in value))
 
 
 @dataclass(frozen=True)
@@ -67,6 +78,7 @@ class SensorParams:
         "range": (0, 2**31 - 1), "unit": "", "description": "seed of the noise and drift generators"})
 
     def __post_init__(self) -> None:
+        _float_tuples(self, ("bias", "tool_com", "drift_rate", "drift_walk"))
         self.validate()
 
     def validate(self) -> None:
@@ -80,7 +92,13 @@ class SensorParams:
                 raise ValueError(f"SensorParams: {name} = {value!r} has {count} values: expected {n} ({what})")
         validate_fields(self)
 
-    @property
+    @cached_property  # read every step: built once (the instance is frozen)
+    def arrays(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, bool, bool]:
+        """(bias, drift_rate, drift_walk) as arrays, whether it drifts at all, whether it walks."""
+        return (np.array(self.bias), np.array(self.drift_rate), np.array(self.drift_walk),
+                any(self.drift_rate) or any(self.drift_walk), any(self.drift_walk))
+
+    @cached_property  # read every step: computed once (the instance is frozen)
     def ideal(self) -> bool:
         """True when the sensor reads the contact wrench exactly (no noise, filter, offset or tool)."""
         return (self.noise_std == 0.0 and self.cutoff_hz == 0.0 and self.tool_mass == 0.0
@@ -114,14 +132,17 @@ class SensorState:
 
 
 def _rotate(R: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """blockdiag(R, R)·w: a wrench (force, torque) in the axes R maps to."""
-    return np.concatenate((R.dot(w[:3]), R.dot(w[3:])))
+    """blockdiag(R, R)·w: a wrench (force, torque) in the axes R maps to (both rows at once:
+    [f; τ]·Rᵀ, one small matmul instead of two products and a concatenation)."""
+    return w.reshape(2, 3).dot(R.T).ravel()
 
 
 def tool_wrench(params: SensorParams, rotation: np.ndarray, gravity: np.ndarray) -> np.ndarray:
     """The tool's weight as the sensor reads it (6,), sensor frame: F = −m·Rᵀ·g, τ = c × F."""
-    force = -params.tool_mass * np.asarray(rotation, dtype=float).T.dot(np.asarray(gravity, dtype=float))
-    return np.concatenate((force, np.cross(np.asarray(params.tool_com, dtype=float), force)))
+    fx, fy, fz = (-params.tool_mass * np.asarray(rotation, dtype=float).T.dot(np.asarray(gravity, dtype=float))).tolist()
+    cx, cy, cz = params.tool_com
+    # c × F written out: np.cross costs ~30 µs on 3-vectors (its general axis handling), this ~1 µs
+    return np.array([fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx])
 
 
 def _raw(params: SensorParams, inputs: SensorInputs) -> np.ndarray:
@@ -132,7 +153,7 @@ def _raw(params: SensorParams, inputs: SensorInputs) -> np.ndarray:
 
 
 def _measured(params: SensorParams, filtered: np.ndarray, drift: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-    return _rotate(np.asarray(rotation, dtype=float), filtered + np.asarray(params.bias) + drift)
+    return _rotate(np.asarray(rotation, dtype=float), filtered + params.arrays[0] + drift)
 
 
 def initial_sensor_state(params: SensorParams, inputs: Optional[SensorInputs] = None) -> SensorState:
@@ -173,7 +194,7 @@ def step(state: SensorState, inputs: SensorInputs, params: SensorParams,
     """Sample after a period dt: (new state, measured wrench (6,), base axes)."""
     if params.ideal:  # the exact contact wrench (no rotation round trip); the filter forgets
         measured = np.array(inputs.contact, dtype=float).reshape(6)
-        return replace(state, filtered=None, measured=measured), measured.copy()
+        return SensorState(None, state.drift, measured, state.rng, state.drift_rng), measured.copy()
     raw = _raw(params, inputs)
     if params.noise_std > 0.0:
         raw[:3] += state.rng.normal(0.0, params.noise_std, 3)
@@ -181,9 +202,10 @@ def step(state: SensorState, inputs: SensorInputs, params: SensorParams,
         a = filter_coefficient(params.cutoff_hz, dt)
         raw = state.filtered + (1.0 - a) * (raw - state.filtered)
     drift = state.drift
-    if any(params.drift_rate) or any(params.drift_walk):
-        drift = drift + np.asarray(params.drift_rate) * dt
-        if any(params.drift_walk):
-            drift = drift + np.asarray(params.drift_walk) * (math.sqrt(dt) * state.drift_rng.standard_normal(6))
+    _bias, rate, walk, drifting, walking = params.arrays
+    if drifting:
+        drift = drift + rate * dt
+        if walking:
+            drift = drift + walk * (math.sqrt(dt) * state.drift_rng.standard_normal(6))
     measured = _measured(params, raw, drift, inputs.rotation)
     return SensorState(raw, drift, measured, state.rng, state.drift_rng), measured.copy()

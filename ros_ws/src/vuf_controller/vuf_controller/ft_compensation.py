@@ -54,6 +54,9 @@ class FtParams:
         "range": (0.0, 100.0), "unit": "m/s^2", "description": "gravity magnitude, along -z of base_link"})
 
     def __post_init__(self) -> None:
+        com = self.tool_com  # (0, 0, 0.05) or a list: stored as the parameter type, a tuple of floats
+        if isinstance(com, (tuple, list)) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in com):
+            object.__setattr__(self, "tool_com", tuple(float(v) for v in com))
         self.validate()
 
     def validate(self) -> None:
@@ -123,12 +126,15 @@ def request_zero(state: FtState, params: FtParams, in_contact: str) -> Tuple[FtS
 
 def tool_weight(params: FtParams, rotation: np.ndarray) -> np.ndarray:
     """ŵ_g (6,), sensor frame: F̂ = −m̂·Rᵀ·(0, 0, −g) = m̂·g·Rᵀ·ẑ, τ̂ = ĉ × F̂."""
-    force = (params.tool_mass * params.gravity) * np.asarray(rotation, dtype=float)[2]
-    return np.concatenate((force, np.cross(np.asarray(params.tool_com, dtype=float), force)))
+    fx, fy, fz = ((params.tool_mass * params.gravity) * np.asarray(rotation, dtype=float)[2]).tolist()
+    cx, cy, cz = params.tool_com
+    # ĉ × F̂ written out: np.cross costs ~30 µs on 3-vectors (its general axis handling), this ~1 µs
+    return np.array([fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx])
 
 
 def _rotate(R: np.ndarray, w: np.ndarray) -> np.ndarray:
-    return np.concatenate((R.dot(w[:3]), R.dot(w[3:])))
+    """blockdiag(R, R)·w, both halves in one small matmul: [f; τ]·Rᵀ."""
+    return w.reshape(2, 3).dot(R.T).ravel()
 
 
 def step(state: FtState, inputs: FtInputs, params: FtParams, dt: float) -> Tuple[FtState, FtOutput]:
