@@ -99,3 +99,12 @@ def test_zero_ft_accepted_out_of_contact_refused_in_contact(launch, ros_probe):
     log = controller.stderr_tail(400)
     assert "F/T sensor at t = 0.010 s: zeroed on 5 samples" in log, log
     assert "~/zero_ft: refused: in contact" in log, log
+
+    # a wrench whose pose never comes: dropped (counted) once the next stamp's pose is there
+    k += 1
+    lost = k * DT_NS
+    pub_clock.publish(messages.clock(lost))
+    pub_wrench.publish(messages.wrench(lost, (BIAS + 3.1, 0.0, 0.0)))
+    dropped = pressed["dropped"]
+    nxt = paired_step(BIAS + 3.1)
+    assert lost not in states and nxt["dropped"] == dropped + 1, nxt
