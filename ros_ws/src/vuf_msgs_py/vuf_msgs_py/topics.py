@@ -52,7 +52,8 @@ _TOPICS: Tuple[TopicSpec, ...] = (
     TopicSpec("/contact/wrench", "geometry_msgs/msg/WrenchStamped", RELIABLE, "arm_sim",
               "TRUE contact wrench the tool applies to the surface (ground truth), base_link axes; "
               "force.x = f >= 0 while pressing"),
-    TopicSpec("/ee_pose", "geometry_msgs/msg/PoseStamped", RELIABLE, "arm_sim", "ground-truth tool pose"),
+    TopicSpec("/ee_pose", "geometry_msgs/msg/PoseStamped", RELIABLE, "arm_sim",
+              "ground-truth tool pose; the controller pairs it by stamp with the wrench (the sensor frame)"),
     TopicSpec("/environment/surface", "geometry_msgs/msg/PointStamped", RELIABLE, "arm_sim",
               "surface point x_e under the tool (ground truth)"),
     TopicSpec("/impedance/offset", "geometry_msgs/msg/Vector3Stamped", RELIABLE, "impedance_controller",
