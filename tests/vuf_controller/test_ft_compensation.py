@@ -87,6 +87,23 @@ def test_window_average_removes_noise_and_a_touch_aborts_it():
     assert not out.zeroing and state.zeroings == 1
 
 
+def test_a_zeroing_on_a_steady_press_is_refused_by_bias_limit():
+    """Started while pressing at 25 N (steady: the window sees no change): not an offset."""
+    params = FtParams(zero_samples=10, bias_limit=20.0)
+    state = ft.initial_state(params)
+    press = np.array([25.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(10):
+        state, out = ft.step(state, FtInputs(press, np.eye(3)), params, DT)
+    assert out.event.startswith("zeroing refused after 10 samples: the force estimate 25.000 N exceeds bias_limit")
+    assert not state.zeroed and state.zeroings == 0 and not out.zeroing
+    np.testing.assert_array_equal(out.wrench, press)  # the press stays visible
+    below = FtParams(zero_samples=10, bias_limit=30.0)
+    state = ft.initial_state(below)
+    for _ in range(10):
+        state, out = ft.step(state, FtInputs(press, np.eye(3)), below, DT)
+    assert state.zeroed and out.wrench[0] == 0.0  # a limit above it tares it (the user's call)
+
+
 def test_requests_are_refused_in_contact_and_during_a_window():
     params = FtParams(zero_samples=10, zero_on_start=False)
     state = ft.initial_state(params)

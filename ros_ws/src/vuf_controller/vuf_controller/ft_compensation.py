@@ -18,7 +18,9 @@ the weight at the pose where it was taken, as a plain tare does.
 Zeroing runs at start-up (`zero_on_start`, the tool is assumed out of contact there, as
 DESIGN §4's start pose is) and on request (`request_zero`, the ~/zero_ft service), which the
 caller refuses while in contact. A window whose normal force moves away from its first sample
-by more than `zero_tolerance` (a touch during it) is aborted and the old estimate kept.
+by more than `zero_tolerance` (a touch during it) is aborted and the old estimate kept; so is
+one whose force estimate exceeds `bias_limit` (a controller started while the tool presses:
+taring that press away would make the controller press twice as hard, unseen).
 Pure numpy: the impedance_controller node and the core backend step the same object.
 """
 from __future__ import annotations
@@ -42,6 +44,11 @@ class FtParams:
         "range": (1e-6, 1e4), "unit": "N",
         "description": "a zeroing sample whose fx differs from the window's first by more than this aborts the "
                        "zeroing (a touch during it); set it above ~5x the sensor noise"})
+    bias_limit: float = field(default=20.0, metadata={
+        "range": (1e-6, 1e5), "unit": "N",
+        "description": "a zeroing whose force estimate (norm over fx, fy, fz, after the modelled tool weight) is "
+                       "larger is refused and the old estimate kept: the tool presses on something (a controller "
+                       "started in contact), or a heavy tool's mass is not configured"})
     tool_pose: bool = field(default=True, metadata={
         "unit": "", "read_only": True,
         "description": "pair each wrench with the /ee_pose of the same stamp (sensor frame = tool0); false: the "
@@ -158,8 +165,15 @@ def step(state: FtState, inputs: FtInputs, params: FtParams, dt: float) -> Tuple
             state = replace(state, pending=state.pending - 1, total=total, count=count, first_fx=first)
             if state.pending == 0:
                 bias = total / count
-                state = FtState(bias, True, 0, np.zeros(6), 0, 0.0, state.zeroings + 1)
-                event = f"zeroed on {count} samples: bias estimate (sensor frame) {_fmt(bias)}"
+                size = float(np.linalg.norm(bias[:3]))
+                if size > params.bias_limit:  # not an offset: a contact force or an unmodelled weight
+                    event = (f"zeroing refused after {count} samples: the force estimate {size:.3f} N exceeds "
+                             f"bias_limit {params.bias_limit:g} N (in contact? ft.tool_mass not set?); the bias "
+                             f"estimate stays {_fmt(state.bias)}")
+                    state = replace(state, total=np.zeros(6), count=0)
+                else:
+                    state = FtState(bias, True, 0, np.zeros(6), 0, 0.0, state.zeroings + 1)
+                    event = f"zeroed on {count} samples: bias estimate (sensor frame) {_fmt(bias)}"
     compensated = _rotate(R, w_s - state.bias - weight)
     return state, FtOutput(compensated, _rotate(R, state.bias), _rotate(R, weight), bool(state.pending), event)
 

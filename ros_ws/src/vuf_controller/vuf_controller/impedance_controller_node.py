@@ -157,7 +157,7 @@ class ImpedanceControllerNode(Node):
                                         f"until ~/reset")
             if self.stage.ft_event:  # one call site per severity: rclpy refuses a site that changes it
                 text = f"F/T sensor at t = {messages.seconds(stamp):.3f} s: {self.stage.ft_event}"
-                if "aborted" in self.stage.ft_event:
+                if not self.stage.ft_event.startswith("zeroed"):  # aborted or refused
                     self.get_logger().warning(text)
                 else:
                     self.get_logger().info(text)
