@@ -67,12 +67,13 @@ class ArmSimNode(Node):
         self.params.listeners.append(self._on_params)
         self.sim = ArmSimulation(self._plant_params(), self.params[""])
         self.finished = False
-        # Publishers (critical path first: the wrench and joint states start the chain)
+        # Publishers (critical path first: the wrench, its tool pose and the joint states start the chain)
         self.pub_wrench = self._publisher(WrenchStamped, topics.WRENCH)
         self.pub_joints = self._publisher(JointState, topics.JOINT_STATES)
         self.pub_clock = self._publisher(Clock, topics.CLOCK_TOPIC)
         self.pub_pose = self._publisher(PoseStamped, topics.EE_POSE)
         self.pub_surface = self._publisher(PointStamped, topics.SURFACE)
+        self.pub_contact = self._publisher(WrenchStamped, topics.CONTACT_WRENCH)
         self.pub_diag = self._publisher(DiagnosticArray, topics.DIAGNOSTICS)
         self._publisher(String, topics.ROBOT_DESCRIPTION).publish(String(data=load_urdf_text()))
         # Subscriptions
@@ -80,7 +81,8 @@ class ArmSimNode(Node):
                                                    qos_for(topics.TORQUE_CMD), raw=True)
         self.gate = MatchGate(
             {topics.WRENCH: self.pub_wrench, topics.JOINT_STATES: self.pub_joints, topics.CLOCK_TOPIC: self.pub_clock,
-             topics.EE_POSE: self.pub_pose, topics.SURFACE: self.pub_surface, topics.DIAGNOSTICS: self.pub_diag,
+             topics.EE_POSE: self.pub_pose, topics.SURFACE: self.pub_surface, topics.CONTACT_WRENCH: self.pub_contact,
+             topics.DIAGNOSTICS: self.pub_diag,
              topics.TORQUE_CMD: self.sub_torque},
             parse_match_requirements(self.sim.sim_params.wait_for_matches))
         # Timers
@@ -254,11 +256,13 @@ class ArmSimNode(Node):
         if len(self.published_at) > 16:
             del self.published_at[next(iter(self.published_at))]
         self.pub_wrench.publish(cdr.wrench_stamped(t_ns, w[:3], w[3:]))
+        p = out.tool_position.tolist()  # the pose next: the controller pairs it with the wrench
+        self.pub_pose.publish(cdr.pose_stamped(t_ns, p, messages.quaternion_from_matrix(out.tool_rotation)))
         self.pub_joints.publish(cdr.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau))
         self.pub_clock.publish(cdr.clock(t_ns))
-        p = out.tool_position.tolist()
-        self.pub_pose.publish(cdr.pose_stamped(t_ns, p, messages.quaternion_from_matrix(out.tool_rotation)))
         self.pub_surface.publish(cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])))
+        c = out.wrench_true.tolist()
+        self.pub_contact.publish(cdr.wrench_stamped(t_ns, c[:3], c[3:]))
         if sim.k % self.diag_every == 0:
             self._close_window()
             self._publish_diagnostics()
@@ -304,7 +308,7 @@ class ArmSimNode(Node):
         # overloaded real-time run holds seconds of backlog) gets its retransmissions first.
         deadline = time.monotonic() + FINAL_ACK_TIMEOUT_S
         unacked = [pub.topic_name for pub in (self.pub_wrench, self.pub_joints, self.pub_clock, self.pub_pose,
-                                              self.pub_surface, self.pub_diag)
+                                              self.pub_surface, self.pub_contact, self.pub_diag)
                    if not pub.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))]
         if unacked:
             self.get_logger().warning(f"not acknowledged by every reader within {FINAL_ACK_TIMEOUT_S:g} s: "

@@ -55,18 +55,31 @@ def _reference(t: np.ndarray, f_r: Union[float, np.ndarray]) -> np.ndarray:
     return np.full(t.shape, float(f_r)) if np.ndim(f_r) == 0 else np.asarray(f_r, dtype=float)
 
 
+def contact_force(series: Mapping[str, Any]):
+    """(t, f) of the true contact force (/contact/wrench), or of the sensor's reading for a bag
+    from before issue 18 that has no true force: what overlays and the paper figures compare."""
+    true_t = _array(series, "contact_t")
+    if true_t.size:
+        return true_t, _array(series, "force_true")
+    return _array(series, "t"), _array(series, "force")
+
+
 def _no_data(ax, what: str) -> None:
     ax.text(0.5, 0.5, f"no {what} in this bag", ha="center", va="center", transform=ax.transAxes)
 
 
 def plot_force(series: Mapping[str, Any], f_r: Union[float, np.ndarray], scenario: str,
                strategy: str) -> Figure:
-    """Contact force f and desired force f_r over time."""
+    """Contact force f over time: the true one (/contact/wrench), the sensor's reading
+    (/ft_sensor/wrench: bias, tool weight, noise) and the desired force f_r."""
     fig = _figure()
     ax = fig.add_subplot()
     t, f = _array(series, "t"), _array(series, "force")
+    true_t, true_f = _array(series, "contact_t"), _array(series, "force_true")
+    if true_t.size:
+        ax.plot(true_t, true_f, label="f (true contact)", color="tab:green", linewidth=1.6)
     if t.size:
-        ax.plot(t, f, label="f (measured)", color="tab:blue", linewidth=1.2)
+        ax.plot(t, f, label="f (measured)", color="tab:blue", linewidth=1.0)
         ax.plot(t, _reference(t, f_r), label="f_r (desired)", color="tab:red", linestyle="--", linewidth=1.0)
         ax.legend(loc="lower right")
     else:
@@ -150,7 +163,7 @@ def plot_compare(runs: Sequence[Run], by: str = "scenario") -> Figure:
     for ax, (name, members) in zip(axes, groups.items()):
         references = set()
         for run in members:
-            t, f = _array(run.series, "t"), _array(run.series, "force")
+            t, f = contact_force(run.series)
             ax.plot(t, f, linewidth=1.1, label=run.label or f"f, {getattr(run, other)}")
             ref = _reference(t, run.f_r)
             key = (float(ref[0]) if ref.size and np.all(ref == ref[0]) else id(run))
