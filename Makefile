@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV ?= .venv
 VENV_ABS := $(abspath $(VENV))
 BIN := $(VENV_ABS)/bin
-PKGS := vuf_msgs_py vuf_arm_sim vuf_controller vuf_bringup
+PKGS := vuf_msgs_py vuf_description vuf_arm_sim vuf_controller vuf_bringup
 STAMP := $(VENV)/.vuf-installed
 PKG_FILES := $(foreach p,$(PKGS),ros_ws/src/$(p)/setup.py ros_ws/src/$(p)/package.xml)
 

@@ -6,7 +6,7 @@ import math
 import sys
 from pathlib import Path
 
-from vuf_arm_sim.model import JOINT_NAMES
+from vuf_description.model import JOINT_NAMES
 from vuf_msgs_py import messages
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))

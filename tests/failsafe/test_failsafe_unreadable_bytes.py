@@ -5,7 +5,7 @@ counts an unreadable wrench as dropped."""
 import sys
 from pathlib import Path
 
-from vuf_arm_sim.model import JOINT_NAMES
+from vuf_description.model import JOINT_NAMES
 from vuf_controller import safety
 from vuf_controller.outer_loop import ImpedanceStage
 from vuf_controller.params import ControllerParams

@@ -1,34 +1,53 @@
-"""ArmDynamics against independent truths: RNEA∘ABA identity, finite differences, energy sums."""
+"""ArmDynamics of every shipped arm against independent truths: M(q) and G(q) from the
+description's geometry (Lagrangian sums over the bodies), the RNEA∘ABA identity, finite
+differences of the pose and of the potential energy, energy sums."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from arm_sim_reference import lagrangian_terms
 from vuf_arm_sim.dynamics import ArmDynamics
-from vuf_arm_sim.model import DEFAULT_ARM
+from vuf_description import ARM_NAMES, DEFAULT_ARM, arm as arm_by_name
 
-DYN = ArmDynamics()
 RNG_SEED = 20230305
+DYNAMICS = {name: ArmDynamics(arm_by_name(name)) for name in ARM_NAMES}
+DYN = DYNAMICS["kong_huang"]
 
 
-def _random_states(n: int, seed: int = RNG_SEED):
+@pytest.fixture(params=ARM_NAMES)
+def dyn(request) -> ArmDynamics:
+    return DYNAMICS[request.param]
+
+
+def _random_states(n: int, seed: int = RNG_SEED, arm=DEFAULT_ARM):
     rng = np.random.default_rng(seed)
-    q = rng.uniform(DEFAULT_ARM.lower, DEFAULT_ARM.upper, (n, 6))
+    q = rng.uniform(arm.lower, arm.upper, (n, 6))
     qd = rng.normal(0.0, 2.0, (n, 6))
     tau = rng.normal(0.0, 20.0, (n, 6))
     return q, qd, tau
 
 
-def test_rnea_inverts_aba_on_1000_random_states():
+def test_mass_matrix_and_gravity_equal_the_lagrangian_sums(dyn):
+    for q, _, _ in zip(*_random_states(200, seed=9, arm=dyn.arm)):
+        M_ref, G_ref = lagrangian_terms(q, dyn.arm)
+        np.testing.assert_allclose(dyn.mass_matrix(q), M_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(dyn.gravity(q), G_ref, rtol=0, atol=1e-10)
+        qdd = np.random.default_rng(2).normal(size=6)
+        np.testing.assert_allclose(dyn.rnea(q, np.zeros(6), qdd), M_ref @ qdd + G_ref, rtol=0, atol=1e-10)
+
+
+def test_rnea_inverts_aba_on_1000_random_states(dyn):
     worst = 0.0
-    for q, qd, tau in zip(*_random_states(1000)):
-        qdd = DYN.aba(q, qd, tau)
-        worst = max(worst, float(np.max(np.abs(DYN.rnea(q, qd, qdd) - tau))))
-    assert worst < 1e-9
+    for q, qd, tau in zip(*_random_states(1000, arm=dyn.arm)):
+        qdd = dyn.aba(q, qd, tau)
+        worst = max(worst, float(np.max(np.abs(dyn.rnea(q, qd, qdd) - tau))))
+    assert worst < 1e-10
 
 
-def test_mass_matrix_is_symmetric_positive_and_consistent_with_rnea():
-    for q, qd, _ in zip(*_random_states(50, seed=3)):
+def test_mass_matrix_is_symmetric_positive_and_consistent_with_rnea(dyn):
+    DYN = dyn
+    for q, qd, _ in zip(*_random_states(50, seed=3, arm=dyn.arm)):
         M = DYN.mass_matrix(q)
         np.testing.assert_array_equal(M, M.T)
         assert np.linalg.eigvalsh(M).min() > 0.0
@@ -38,39 +57,36 @@ def test_mass_matrix_is_symmetric_positive_and_consistent_with_rnea():
         np.testing.assert_allclose(DYN.gravity(q), DYN.rnea(q, np.zeros(6), np.zeros(6)), atol=1e-12)
 
 
-def test_kinetic_energy_is_the_mass_matrix_quadratic_form():
-    for q, qd, _ in zip(*_random_states(50, seed=4)):
+def test_kinetic_energy_is_the_mass_matrix_quadratic_form(dyn):
+    DYN = dyn
+    for q, qd, _ in zip(*_random_states(50, seed=4, arm=dyn.arm)):
         assert DYN.kinetic_energy(q, qd) == pytest.approx(0.5 * qd @ DYN.mass_matrix(q) @ qd, rel=1e-12)
 
 
-def _com_heights(q: np.ndarray) -> np.ndarray:
-    """Centre-of-mass height of each link by chaining model.py's origins and axes (Rodrigues)."""
-    origins = DEFAULT_ARM.joint_origins()
-    R, p, heights = np.eye(3), np.zeros(3), []
-    for i, link in enumerate(DEFAULT_ARM.links):
-        p = p + R @ np.asarray(origins[i])
-        k = np.asarray(link.axis)
-        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        R = R @ (np.eye(3) + np.sin(q[i]) * K + (1 - np.cos(q[i])) * K @ K)
-        heights.append((p + R @ np.array([0.0, 0.0, 0.5 * link.length]))[2])
-    return np.array(heights)
+def _com_heights(q: np.ndarray, arm) -> np.ndarray:
+    """Centre-of-mass height of each body by chaining the description's origins and axes."""
+    from arm_sim_reference import body_frames
+
+    return np.array([(o + R @ np.asarray(body.com_xyz))[2]
+                     for (o, _z, R), body in zip(body_frames(q, arm), arm.bodies)])
 
 
-def test_potential_energy_is_sum_of_m_g_h_and_its_gradient_is_gravity():
-    masses = np.array([link.mass for link in DEFAULT_ARM.links])
-    g = -DEFAULT_ARM.gravity[2]
-    for q, _, _ in zip(*_random_states(30, seed=5)):
-        assert DYN.potential_energy(q) == pytest.approx(g * masses @ _com_heights(q), rel=1e-12, abs=1e-12)
+def test_potential_energy_is_sum_of_m_g_h_and_its_gradient_is_gravity(dyn):
+    masses = dyn.arm.masses
+    g = -dyn.arm.gravity[2]
+    for q, _, _ in zip(*_random_states(30, seed=5, arm=dyn.arm)):
+        assert dyn.potential_energy(q) == pytest.approx(g * masses @ _com_heights(q, dyn.arm), rel=1e-12, abs=1e-12)
         eps = 1e-6
-        grad = np.array([(DYN.potential_energy(q + eps * e) - DYN.potential_energy(q - eps * e)) / (2 * eps)
+        grad = np.array([(dyn.potential_energy(q + eps * e) - dyn.potential_energy(q - eps * e)) / (2 * eps)
                          for e in np.eye(6)])
-        np.testing.assert_allclose(DYN.gravity(q), grad, atol=1e-7)
+        np.testing.assert_allclose(dyn.gravity(q), grad, atol=1e-7)
 
 
-def test_tool_jacobian_matches_finite_differences_of_the_pose():
+def test_tool_jacobian_matches_finite_differences_of_the_pose(dyn):
     import pinocchio as pin
 
-    for q, _, _ in zip(*_random_states(20, seed=6)):
+    DYN = dyn
+    for q, _, _ in zip(*_random_states(20, seed=6, arm=dyn.arm)):
         J = DYN.tool_jacobian(q)
         p0, R0 = DYN.tool_pose(q)
         eps = 1e-7
@@ -100,6 +116,6 @@ def test_returned_arrays_are_copies_and_shapes_are_checked():
     q = np.zeros(6)
     p, R = DYN.tool_pose(q)
     DYN.tool_pose(np.ones(6))
-    assert p == pytest.approx([0.0, 0.0, DEFAULT_ARM.lengths.sum()])
+    assert p == pytest.approx([0.0, 0.0, 0.28 + 0.34 + 0.21 + 0.30 + 0.15 + 0.21])  # Table 2's L1..L6
     with pytest.raises(ValueError, match="shape"):
         DYN.aba(np.zeros(5), np.zeros(6), np.zeros(6))

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from vuf_arm_sim.environment import (SURFACES, EnvironmentParams, contact, contact_scalars,
                                      normal_force, surface_x)
-from vuf_arm_sim.model import START_Y
+from vuf_description.model import START_Y
 
 
 def expected_x_e(p: EnvironmentParams, y: float, t: float) -> float:

@@ -6,7 +6,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
-from vuf_arm_sim.model import JOINT_NAMES
+from vuf_description.model import JOINT_NAMES
 from vuf_msgs_py import messages, topics
 from vuf_msgs_py.qos import qos_for
 

@@ -9,7 +9,7 @@ from scipy.optimize import fsolve
 
 from arm_sim_reference import START_POSE, poe_tool_jacobian, poe_tool_pose
 from vuf_arm_sim.environment import SURFACES, EnvironmentParams, surface_x
-from vuf_arm_sim.model import DEFAULT_ARM
+from vuf_description.arms import DEFAULT_ARM
 from vuf_arm_sim.plant import INTEGRATORS, Plant, PlantParams, PlantState
 from vuf_arm_sim.sensor import SensorParams
 

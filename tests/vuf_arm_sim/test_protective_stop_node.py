@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from vuf_arm_sim.dynamics import ArmDynamics
-from vuf_arm_sim.model import JOINT_NAMES
+from vuf_description.model import JOINT_NAMES
 from vuf_msgs_py import messages, topics
 from vuf_msgs_py.qos import qos_for
 

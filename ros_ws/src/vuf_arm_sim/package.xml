@@ -3,12 +3,13 @@
 <package format="3">
   <name>vuf_arm_sim</name>
   <version>0.1.0</version>
-  <description>Table 2 arm model (URDF generator), Pinocchio dynamics, contact environments, F/T sensor model and the arm_sim node.</description>
+  <description>Pinocchio dynamics of the vuf_description arms, contact environments, F/T sensor model and the arm_sim node.</description>
   <maintainer email="dev@vuf-force.invalid">vuf-force developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>vuf_msgs_py</exec_depend>
+  <exec_depend>vuf_description</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

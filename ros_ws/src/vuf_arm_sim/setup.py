@@ -62,7 +62,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "tests"]),
-    package_data={package_name: ['py.typed', 'urdf/*.urdf']},
+    package_data={package_name: ['py.typed']},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -72,7 +72,7 @@ setup(
     cmdclass={"bdist_wheel": BdistWheel, "editable_wheel": EditableWheel},
     maintainer="vuf-force developers",
     maintainer_email="dev@vuf-force.invalid",
-    description='Table 2 arm model (URDF generator), Pinocchio dynamics, contact environments, F/T sensor model and the arm_sim node.',
+    description='Pinocchio dynamics of the vuf_description arms, contact environments, F/T sensor model and the arm_sim node.',
     license="Apache-2.0",
     python_requires=">=3.10",
     entry_points={

@@ -43,12 +43,12 @@ from vuf_msgs_py.runtime import (MatchGate, SchedulingParams, configure_scheduli
 
 from .environment import EnvironmentParams
 from .latency import LatencyHistogram
-from .model import JOINT_NAMES
+from vuf_description.model import JOINT_NAMES
 from .plant import PlantParams
 from .protective_stop import timeout_reason
 from .sensor import SensorParams
 from .simulation import ArmSimulation, SimParams, check_torque
-from .urdf import load_urdf_text
+from vuf_description.urdf import urdf_text
 
 PARAMETER_GROUPS = (("", SimParams()), ("plant", PlantParams()),
                     ("environment", EnvironmentParams()), ("sensor", SensorParams()),
@@ -74,7 +74,7 @@ class ArmSimNode(Node):
         self.pub_pose = self._publisher(PoseStamped, topics.EE_POSE)
         self.pub_surface = self._publisher(PointStamped, topics.SURFACE)
         self.pub_diag = self._publisher(DiagnosticArray, topics.DIAGNOSTICS)
-        self._publisher(String, topics.ROBOT_DESCRIPTION).publish(String(data=load_urdf_text()))
+        self._publisher(String, topics.ROBOT_DESCRIPTION).publish(String(data=urdf_text(self.params["plant"].arm)))
         # Subscriptions
         self.sub_torque = self.create_subscription(JointState, topics.TORQUE_CMD, self._on_torque,
                                                    qos_for(topics.TORQUE_CMD), raw=True)

@@ -12,8 +12,9 @@ from typing import Optional, Tuple
 import numpy as np
 import pinocchio as pin
 
-from .model import DEFAULT_ARM, TOOL_FRAME, ArmModel
-from .urdf import generate_urdf
+from vuf_description.arms import DEFAULT_ARM
+from vuf_description.model import TOOL_FRAME, Arm
+from vuf_description.urdf import generate_urdf
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -21,7 +22,7 @@ LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 class ArmDynamics:
     """Pinocchio model + data of `arm` with the arm's gravity and a ``tool0`` frame."""
 
-    def __init__(self, arm: ArmModel = DEFAULT_ARM, urdf_text: Optional[str] = None) -> None:
+    def __init__(self, arm: Arm = DEFAULT_ARM, urdf_text: Optional[str] = None) -> None:
         self.arm = arm
         self.urdf_text = generate_urdf(arm) if urdf_text is None else urdf_text
         self.model = pin.buildModelFromXML(self.urdf_text)

@@ -18,7 +18,7 @@ from typing import Tuple
 import numpy as np
 from vuf_msgs_py.params import check_value, specs
 
-from .model import START_Y
+from vuf_description.model import START_Y
 
 SURFACES: Tuple[str, ...] = ("plane", "incline", "sine", "step", "stiffness_step")
 _TWO_PI = 2.0 * math.pi

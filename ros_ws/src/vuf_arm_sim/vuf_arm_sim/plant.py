@@ -36,7 +36,8 @@ from . import sensor as ft_sensor
 from .dynamics import LOCAL_WORLD_ALIGNED, ArmDynamics
 from .environment import (EnvironmentParams, contact_scalars, normal_force, stiffness, surface_x,
                           validate_fields)
-from .model import DEFAULT_ARM, ArmModel
+from vuf_description.arms import ARM_NAMES, DEFAULT_ARM, DEFAULT_ARM_NAME
+from vuf_description.model import Arm
 from .protective_stop import StopGuard, force_reason, speed_reason
 from .sensor import SensorParams, SensorState
 
@@ -46,6 +47,10 @@ _ZERO_GRAVITY = (0.0, 0.0, 0.0)
 
 @dataclass(frozen=True)
 class PlantParams:
+    arm: str = field(default=DEFAULT_ARM_NAME, metadata={
+        "choices": ARM_NAMES, "unit": "", "read_only": True,
+        "description": "the arm (vuf_description): kong_huang = Kong & Huang's Table 2 arm, ur5e = Universal "
+                       "Robots UR5e from its published DH, masses and limits"})
     integrator: str = field(default="rk4", metadata={
         "choices": INTEGRATORS, "unit": "",
         "description": "rigid-body integrator: rk4 (default), rk3, or euler (semi-implicit, half the "
@@ -129,7 +134,7 @@ class PlantOutput:
 class Plant:
     """Steps the arm. Holds Pinocchio models with one `pin.Data` each: one Plant per thread."""
 
-    def __init__(self, arm: ArmModel = DEFAULT_ARM) -> None:
+    def __init__(self, arm: Arm = DEFAULT_ARM) -> None:
         self.arm = arm
         self.dynamics = ArmDynamics(arm)
         urdf = self.dynamics.urdf_text
@@ -149,7 +154,7 @@ class Plant:
         self._effort = arm.effort_limits
         self._effort_list = self._effort.tolist()
         self._zeros = np.zeros(self.dynamics.nq)
-        self._reach = float(arm.lengths.sum()) * math.sqrt(len(arm.links))  # |ẋ| <= reach·|q̇|
+        self._reach = arm.reach * math.sqrt(len(arm.joints))  # |ẋ| <= reach·|q̇|
 
     # -- public -------------------------------------------------------------------------------
 

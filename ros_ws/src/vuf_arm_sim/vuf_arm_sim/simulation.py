@@ -14,13 +14,15 @@ import numpy as np
 
 from .environment import validate_fields
 from . import protective_stop as stops
-from .model import JOINT_NAMES
+from vuf_description.arms import arm as arm_by_name
+from vuf_description.model import JOINT_NAMES
 from .plant import Plant, PlantOutput, PlantParams, PlantState
 from .protective_stop import REFLEX_RATIO, ProtectiveStop, StopGuard
 
-# The start pose of DESIGN §4 for the default surface x_e = 0.4 m (tool 5 mm short of it at
-# y = START_Y, z = START_Z, in TOOL_ROTATION), as solved by vuf_controller.ik; a test checks it
-# against the IK and the FK. Other surfaces get their start pose from the orchestrator.
+# The start pose of DESIGN §4 on the default arm for the default surface x_e = 0.4 m (tool 5 mm
+# short of it at y = START_Y, z = START_Z, in TOOL_ROTATION), as solved by vuf_controller.ik; a
+# test checks it against the IK and the FK. Other surfaces and arms get their start pose from
+# the orchestrator.
 DEFAULT_INITIAL_POSITIONS: Tuple[float, ...] = (
     -0.5642681888579317, 0.049798477193052415, 1.938838606551304, 0.0,
     -1.2525525242315416, 2.5773244647318614)
@@ -99,7 +101,10 @@ class ArmSimulation:
     """The plant stepped once per control period, with the counts the diagnostics report."""
 
     def __init__(self, plant_params: PlantParams, sim_params: SimParams, plant: Optional[Plant] = None) -> None:
-        self.plant = plant or Plant()
+        self.plant = plant or Plant(arm_by_name(plant_params.arm))
+        if self.plant.arm.name != plant_params.arm:
+            raise ValueError(f"ArmSimulation: the plant is the {self.plant.arm.name} arm, plant.arm = "
+                             f"{plant_params.arm!r}")
         self.plant_params = plant_params
         self.sim_params = sim_params
         self.period_ns = int(round(sim_params.dt * 1e9))
@@ -111,7 +116,7 @@ class ArmSimulation:
         self.refused = 0
         self.last_refusal = ""
         self.stop = ProtectiveStop()
-        self._speed_limits = tuple(link.velocity_limit for link in self.plant.arm.links)
+        self._speed_limits = tuple(self.plant.arm.velocity_limits.tolist())
 
     @property
     def t_ns(self) -> int:
