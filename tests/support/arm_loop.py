@@ -12,6 +12,7 @@ from vuf_bringup import scenario as scenarios
 from vuf_bringup.orchestrator import initial_positions
 from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import ImpedanceStage
+from vuf_description.urdf import urdf_text
 
 SERIES = ("d", "k", "k_a", "u", "delta_x", "delta_d", "f_r", "fault")
 
@@ -25,7 +26,7 @@ def run(name: str, overrides: Sequence[str] = (), strategy: Optional[str] = None
     sim = ArmSimulation(s.plant_params(), SimParams(dt=run_params.dt, duration=run_params.duration,
                                                     initial_positions=tuple(initial_positions(s))))
     stage = ImpedanceStage(s.controller)
-    inner = InnerLoop(sim.plant.dynamics)
+    inner = InnerLoop.from_urdf(urdf_text(s.plant.arm))
     inner_params = InnerLoopParams(s.reference_params(), s.pid, s.ik)
     inner_state = InnerLoopState()
     n = s.steps

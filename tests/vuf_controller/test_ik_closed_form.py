@@ -12,8 +12,12 @@ import numpy as np
 import pytest
 
 from vuf_arm_sim.dynamics import ArmDynamics
-from vuf_arm_sim.model import DEFAULT_ARM, TOOL_ROTATION, ArmModel
 from vuf_controller import ik
+from vuf_controller.robot_model import RobotModel, make_ik
+from vuf_description.arms import DEFAULT_ARM
+from vuf_description.kong_huang import TABLE2_LINKS, table2_arm
+from vuf_description.model import START_Z, TOOL_ROTATION
+from vuf_description.urdf import generate_urdf, urdf_text
 
 ARM = DEFAULT_ARM
 LO, HI = ARM.lower, ARM.upper
@@ -48,14 +52,30 @@ def pose_error(dyn, q, p, R):
     return float(np.linalg.norm(p2 - p)), float(math.atan2(s, c))
 
 
-def wide_model(deg: float = 180.0) -> ArmModel:
-    return ArmModel(links=tuple(dataclasses.replace(l, lower_deg=-deg, upper_deg=deg)
-                                for l in ARM.links))
+def closed_form(arm) -> ik.ArmIK:
+    """The IK ik_pid builds from `arm`'s URDF; it must be the closed form."""
+    solver = make_ik(RobotModel(generate_urdf(arm)))
+    assert isinstance(solver, ik.ArmIK)
+    return solver
+
+
+SOLVER = make_ik(RobotModel(urdf_text("kong_huang")))
+
+
+def wide_model(deg: float = 180.0):
+    return table2_arm(tuple(dataclasses.replace(l, lower_deg=-deg, upper_deg=deg) for l in TABLE2_LINKS))
+
+
+def test_the_table2_urdf_is_recognised_as_the_spherical_wrist_family():
+    assert isinstance(SOLVER, ik.ArmIK)
+    z = [0.0] + [l.length for l in TABLE2_LINKS]
+    assert SOLVER.geometry.offsets == tuple(z)
+    assert SOLVER.geometry.signs == (1.0, -1.0, 1.0, 1.0, -1.0, 1.0)
 
 
 def test_fk_matches_pinocchio(dyn, poses):
     for q, p, R in poses[:2000]:
-        p2, R2 = ik.fk(q)
+        p2, R2 = SOLVER.fk(q)
         assert np.abs(p2 - p).max() < 1e-12 and np.abs(R2 - R).max() < 1e-12
 
 
@@ -64,7 +84,7 @@ def test_round_trip_on_10000_random_poses(dyn, poses):
     worst_p = worst_r = 0.0
     for q, p, R in poses:
         q_current = rng.uniform(LO, HI)  # any current joints: selection must not matter here
-        res = ik.solve(p, R, q_current)
+        res = SOLVER.solve(p, R, q_current)
         assert res.ok, (q, res.reason)
         assert ARM.within_limits(np.array(res.q)), res.q
         e_p, e_r = pose_error(dyn, res.q, p, R)
@@ -75,7 +95,7 @@ def test_round_trip_on_10000_random_poses(dyn, poses):
 
 def test_solve_all_holds_the_generating_joints_and_only_true_solutions(dyn, poses):
     for q, p, R in poses[:3000]:
-        sols = ik.solve_all(p, R)
+        sols = SOLVER.solve_all(p, R)
         assert 1 <= len(sols) <= 16
         assert min(np.abs(np.array(s) - q).max() for s in sols) < 1e-6
         for s in sols:
@@ -86,7 +106,7 @@ def test_solve_all_holds_the_generating_joints_and_only_true_solutions(dyn, pose
 
 def test_eight_distinct_solutions_without_limits(dyn):
     """With every range one full turn, a generic pose has exactly 8 solutions mod 2*pi."""
-    solver = ik.ArmIK(wide_model())
+    solver = closed_form(wide_model())
     rng = np.random.default_rng(3)
     for _ in range(300):
         q = rng.uniform(-math.pi, math.pi, 6)
@@ -111,8 +131,8 @@ def test_selection_is_theta1_first_then_nearest(poses):
     weights = np.array(ik.IKParams().weights)
     for q, p, R in poses[:2000]:
         q_current = rng.uniform(LO, HI)
-        res = ik.solve(p, R, q_current)
-        expected = _select_oracle(ik.solve_all(p, R, q_current), q_current, weights)
+        res = SOLVER.solve(p, R, q_current)
+        expected = _select_oracle(SOLVER.solve_all(p, R, q_current), q_current, weights)
         assert np.allclose(res.q, expected, atol=1e-12)
 
 
@@ -122,7 +142,7 @@ def test_near_current_joints_returns_the_same_branch(poses):
     for q, p, R in poses[:2000]:
         if abs(math.sin(q[2])) < 0.05 or abs(math.sin(q[4])) < 0.05:
             continue  # branches merge near the elbow / wrist singularity
-        res = ik.solve(p, R, q + rng.normal(0.0, 1e-3, 6))
+        res = SOLVER.solve(p, R, q + rng.normal(0.0, 1e-3, 6))
         assert np.abs(np.array(res.q) - q).max() < 1e-6
 
 
@@ -145,7 +165,7 @@ def test_continuous_on_a_random_smooth_joint_path(dyn):
         q_prev = path[0]
         for q in path[1:]:
             p, R = dyn.tool_pose(q)
-            res = ik.solve(p, R, q_prev)
+            res = SOLVER.solve(p, R, q_prev)
             assert res.ok
             assert np.abs(np.array(res.q) - q_prev).max() <= 1.5 * step_true
             assert np.abs(np.array(res.q) - q).max() < 1e-6  # it follows the path itself
@@ -154,10 +174,10 @@ def test_continuous_on_a_random_smooth_joint_path(dyn):
 
 def _follow_line(x: float, z: float, ys: np.ndarray):
     """IK along y at fixed x, z in TOOL_ROTATION; returns the joint trajectory."""
-    q_prev = np.array(ik.solve([x, ys[0], z], TOOL_ROTATION, np.zeros(6)).q)
+    q_prev = np.array(SOLVER.solve([x, ys[0], z], TOOL_ROTATION, np.zeros(6)).q)
     out = []
     for y in ys:
-        res = ik.solve([x, y, z], TOOL_ROTATION, q_prev)
+        res = SOLVER.solve([x, y, z], TOOL_ROTATION, q_prev)
         assert res.ok, (x, y, res.reason)
         out.append(res.q)
         q_prev = np.array(res.q)
@@ -175,14 +195,13 @@ def _surface_x(surface: str, y: float) -> float:
 @pytest.mark.parametrize("surface", ["plane", "incline", "sine"])
 def test_task_path_of_every_shipped_surface_is_reachable_and_continuous(dyn, surface):
     """Tool 2 cm short of to 2 cm into the surface, y from -0.25 to 0.25 m at START_Z."""
-    from vuf_arm_sim.model import START_Z
     ys = np.linspace(-0.25, 0.25, 501)  # 1 mm steps
     for dx in (-0.02, 0.0, 0.02):
-        q_prev = np.array(ik.solve([_surface_x(surface, ys[0]) + dx, ys[0], START_Z],
+        q_prev = np.array(SOLVER.solve([_surface_x(surface, ys[0]) + dx, ys[0], START_Z],
                                    TOOL_ROTATION, np.zeros(6)).q)
         for y in ys:
             p = np.array([_surface_x(surface, y) + dx, y, START_Z])
-            res = ik.solve(p, TOOL_ROTATION, q_prev)
+            res = SOLVER.solve(p, TOOL_ROTATION, q_prev)
             assert res.ok, (surface, p, res.reason)
             assert np.abs(np.array(res.q) - q_prev).max() < 0.02  # rad per mm of path
             e_p, e_r = pose_error(dyn, res.q, p, TOOL_ROTATION)
@@ -195,7 +214,6 @@ def test_task_rectangle_is_reachable_and_continuous():
 
     Below x = 0.266 m near y = 0 joint 2 would pass its +45 deg limit (see the next test).
     """
-    from vuf_arm_sim.model import START_Z
     ys = np.linspace(-0.25, 0.25, 251)
     for x in np.linspace(0.27, 0.42, 16):
         qs = _follow_line(x, START_Z, ys)
@@ -205,13 +223,12 @@ def test_task_rectangle_is_reachable_and_continuous():
 
 def test_corner_beyond_joint2_limit_is_reported(dyn):
     """(0.25, 0, START_Z) needs theta2 = 49.5 deg > 45 deg: the IK says so and holds q."""
-    from vuf_arm_sim.model import START_Z
     p = np.array([0.25, 0.0, START_Z])
     q_now = np.array([0.0, 0.5, 2.4, 0.0, -1.4, 0.0])
-    res = ik.solve(p, TOOL_ROTATION, q_now)
+    res = SOLVER.solve(p, TOOL_ROTATION, q_now)
     assert not res.ok and "outside joint limits" in res.reason
     assert np.array_equal(res.q, q_now) and res.nearest is None
-    unlimited = ik.ArmIK(wide_model()).solve_all(p, TOOL_ROTATION)
+    unlimited = closed_form(wide_model()).solve_all(p, TOOL_ROTATION)
     assert len(unlimited) >= 8
     failing = [[j for j in range(6) if not _in_range_mod(s[j], LO[j], HI[j])] for s in unlimited]
     assert all(f for f in failing)  # none fits the real ranges ...
@@ -233,7 +250,7 @@ def test_wrist_singularity_keeps_theta4(dyn):
     p, R = dyn.tool_pose(q)
     for q4_now in (-1.0, 0.2, 1.5):
         q_now = np.array([0.3, -0.4, 1.8, q4_now, 0.0, 0.7])
-        res = ik.solve(p, R, q_now)
+        res = SOLVER.solve(p, R, q_now)
         assert res.ok
         assert res.q[3] == pytest.approx(q4_now, abs=1e-12)
         e_p, e_r = pose_error(dyn, res.q, p, R)
@@ -242,15 +259,15 @@ def test_wrist_singularity_keeps_theta4(dyn):
 
 def test_shoulder_singularity_keeps_theta1(dyn):
     """Wrist centre on the base axis (elbow bent): theta1 is free and keeps its value."""
-    s2, s3 = ARM.links[1].axis[1], ARM.links[2].axis[1]
-    l2, d = ARM.lengths[1], ARM.lengths[2] + ARM.lengths[3]
+    s2, s3 = TABLE2_LINKS[1].axis[1], TABLE2_LINKS[2].axis[1]
+    l2, d = TABLE2_LINKS[1].length, TABLE2_LINKS[2].length + TABLE2_LINKS[3].length
     a3 = 1.2
     a2 = -math.atan2(d * math.sin(a3), l2 + d * math.cos(a3))  # W straight above the shoulder
     q = np.array([0.0, a2 / s2, a3 / s3, 0.4, 0.8, -0.3])
     assert ARM.within_limits(q)
     p, R = dyn.tool_pose(q)
     for q1_now in (-0.9, 0.5):
-        res = ik.solve(p, R, np.array([q1_now, *q[1:]]))
+        res = SOLVER.solve(p, R, np.array([q1_now, *q[1:]]))
         assert res.ok
         assert res.q[0] == pytest.approx(q1_now, abs=1e-12)
         e_p, e_r = pose_error(dyn, res.q, p, R)
@@ -260,27 +277,27 @@ def test_shoulder_singularity_keeps_theta1(dyn):
 def test_unreachable_target_reports_distance_and_nearest_point(dyn):
     q_now = np.array([0.1, -0.2, 1.5, 0.0, -0.8, 0.0])
     p = np.array([0.9, 0.1, 0.5])
-    res = ik.solve(p, TOOL_ROTATION, q_now)
+    res = SOLVER.solve(p, TOOL_ROTATION, q_now)
     assert not res.ok and np.array_equal(res.q, q_now) and res.residual == math.inf
-    shoulder = np.array([0.0, 0.0, ARM.lengths[0]])
-    w = p - (ARM.lengths[4] + ARM.lengths[5]) * TOOL_ROTATION[:, 2]
+    shoulder = np.array([0.0, 0.0, TABLE2_LINKS[0].length])
+    w = p - (TABLE2_LINKS[4].length + TABLE2_LINKS[5].length) * TOOL_ROTATION[:, 2]
     rho = np.linalg.norm(w - shoulder)
     assert res.reason == (f"unreachable: wrist centre {rho:.3g} m from shoulder > "
-                          f"{ARM.lengths[1] + ARM.lengths[2] + ARM.lengths[3]:.3g} m")
+                          f"{TABLE2_LINKS[1].length + TABLE2_LINKS[2].length + TABLE2_LINKS[3].length:.3g} m")
     nearest = np.array(res.nearest)
-    assert np.allclose(nearest, ik.nearest_reachable(p, TOOL_ROTATION), atol=1e-15)
-    w_n = nearest - (ARM.lengths[4] + ARM.lengths[5]) * TOOL_ROTATION[:, 2]
+    assert np.allclose(nearest, SOLVER.nearest_reachable(p, TOOL_ROTATION), atol=1e-15)
+    w_n = nearest - (TABLE2_LINKS[4].length + TABLE2_LINKS[5].length) * TOOL_ROTATION[:, 2]
     assert np.linalg.norm(w_n - shoulder) == pytest.approx(0.85, abs=1e-12)
     # on the ray from the shoulder through the unreachable wrist centre
     assert np.allclose(np.cross(w_n - shoulder, w - shoulder), 0.0, atol=1e-12)
-    assert not ik.solve(nearest, TOOL_ROTATION, q_now).reason.startswith("unreachable")
+    assert not SOLVER.solve(nearest, TOOL_ROTATION, q_now).reason.startswith("unreachable")
     inside = np.array([0.35, 0.0, 0.1])
-    assert np.array_equal(ik.nearest_reachable(inside, TOOL_ROTATION), inside)
+    assert np.array_equal(SOLVER.nearest_reachable(inside, TOOL_ROTATION), inside)
 
 
 def test_too_close_target_is_unreachable():
-    p = np.array([0.0, 0.0, ARM.lengths[0] + 0.05 - 0.36])  # tool down: W 5 cm above shoulder
-    res = ik.solve(p, np.diag([1.0, -1.0, -1.0]), np.zeros(6))
+    p = np.array([0.0, 0.0, TABLE2_LINKS[0].length + 0.05 - 0.36])  # tool down: W 5 cm above shoulder
+    res = SOLVER.solve(p, np.diag([1.0, -1.0, -1.0]), np.zeros(6))
     assert not res.ok and res.reason.startswith("unreachable: wrist centre 0.05 m") \
         and "< 0.17 m" in res.reason
 
@@ -295,20 +312,20 @@ def test_too_close_target_is_unreachable():
 def test_bad_targets_return_current_joints(bad):
     p, R, reason = bad
     q_now = np.array([0.1, 0.2, 1.5, 0.0, -0.8, 0.3])
-    res = ik.solve(p, R, q_now)
+    res = SOLVER.solve(p, R, q_now)
     assert not res.ok and reason in res.reason
     assert np.array_equal(res.q, q_now) and all(math.isfinite(v) for v in res.q)
 
 
 def test_non_finite_current_joints_give_finite_q():
-    res = ik.solve([0.35, 0.0, 0.1], TOOL_ROTATION, [np.nan, 0.0, np.inf, 0.0, 0.0, 0.0])
+    res = SOLVER.solve([0.35, 0.0, 0.1], TOOL_ROTATION, [np.nan, 0.0, np.inf, 0.0, 0.0, 0.0])
     assert not res.ok and "current joints" in res.reason
     assert all(math.isfinite(v) for v in res.q) and ARM.within_limits(np.array(res.q))
 
 
 def test_non_rotation_matrix_fails_on_residual():
     R = TOOL_ROTATION * 1.1
-    res = ik.solve([0.35, 0.0, 0.1], R, np.zeros(6))
+    res = SOLVER.solve([0.35, 0.0, 0.1], R, np.zeros(6))
     assert not res.ok and "residual" in res.reason
 
 
@@ -321,19 +338,20 @@ def test_params_are_validated_with_names():
         assert {"range", "description", "unit"} <= set(f.metadata)
 
 
-def test_rejects_a_model_outside_its_family():
-    links = list(ARM.links)
+def test_a_model_outside_its_family_gets_damped_least_squares():
+    links = list(TABLE2_LINKS)
     links[1] = dataclasses.replace(links[1], axis=(1.0, 0.0, 0.0))
-    with pytest.raises(ValueError, match="joint2 axis"):
-        ik.ArmIK(ArmModel(links=tuple(links)))
+    robot = RobotModel(generate_urdf(table2_arm(tuple(links))))
+    assert robot.wrist is None and "joint2 axis" in robot.wrist_reason
+    assert not make_ik(robot).closed_form
 
 
 def test_sign_conventions_follow_the_model(dyn):
     """An arm with every y axis flipped is solved as well (checked with its own URDF)."""
     links = [dataclasses.replace(l, axis=tuple(-a for a in l.axis)) if l.axis[1] else l
-             for l in ARM.links]
-    flipped = ArmModel(links=tuple(links))
-    solver = ik.ArmIK(flipped)
+             for l in TABLE2_LINKS]
+    flipped = table2_arm(tuple(links))
+    solver = closed_form(flipped)
     dyn_f = ArmDynamics(flipped)
     rng = np.random.default_rng(23)
     for _ in range(300):

@@ -13,12 +13,16 @@ import numpy as np
 import pytest
 
 from vuf_arm_sim.environment import EnvironmentParams
-from vuf_arm_sim.model import DEFAULT_ARM, PRECONTACT_GAP, TOOL_ROTATION, start_tool_position
+from vuf_description.arms import DEFAULT_ARM
+from vuf_description.model import PRECONTACT_GAP, TOOL_ROTATION, start_tool_position
 from vuf_arm_sim.plant import Plant, PlantParams
-from vuf_controller import ik, pid
+from vuf_controller import pid
+from vuf_controller.robot_model import RobotModel, make_ik
+from vuf_description.urdf import urdf_text
 from vuf_controller.reference import ReferenceParams, reference_pose
 
 DT = 0.002
+IK = make_ik(RobotModel(urdf_text("kong_huang")))
 LIMITS = DEFAULT_ARM.effort_limits
 K_E = 320.0
 FREE = PlantParams(environment=EnvironmentParams(surface="plane", x_e=1.0))  # never touched
@@ -38,7 +42,7 @@ def plant() -> Plant:
 
 @pytest.fixture(scope="module")
 def q_start() -> np.ndarray:
-    res = ik.solve(start_tool_position(0.4), TOOL_ROTATION, np.zeros(6))
+    res = IK.solve(start_tool_position(0.4), TOOL_ROTATION, np.zeros(6))
     assert res.ok
     return np.array(res.q)
 
@@ -102,13 +106,13 @@ def test_tracks_the_cartesian_reference(plant):
     ref = ReferenceParams.from_surface(0.4, speed=0.02)
     for plant_params in (FREE, pressing(5.0)):
         p, R, _ = reference_pose(0.0, ref)
-        q_des_prev = np.array(ik.solve(p, R, np.zeros(6)).q)
+        q_des_prev = np.array(IK.solve(p, R, np.zeros(6)).q)
         state = plant.initial_state(q_des_prev, plant_params)
         pid_state = pid.PIDState()
         errors, forces = [], []
         for k in range(1000):
             p, R, _ = reference_pose(k * DT, ref)
-            res = ik.solve(p, R, q_des_prev)
+            res = IK.solve(p, R, q_des_prev)
             assert res.ok
             q_des = np.array(res.q)
             qd_des = (q_des - q_des_prev) / DT

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vuf_arm_sim.model import PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION, start_tool_position
+from vuf_description.model import PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION, start_tool_position
 from vuf_controller import ik
 from vuf_controller.reference import ReferenceParams, commanded_pose, reference_pose
 
@@ -109,8 +109,10 @@ def test_a_graph_left_running_stays_in_the_workspace():
     """An hour of the default reference is reachable by the IK at every point (the issue's
     'wrist centre 2.6 m from shoulder' after a hand-started graph ran on)."""
     from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
-    from vuf_controller.ik import solve
+    from vuf_controller.robot_model import RobotModel, make_ik
+    from vuf_description.urdf import urdf_text
 
+    solve = make_ik(RobotModel(urdf_text("kong_huang"))).solve
     q = DEFAULT_INITIAL_POSITIONS
     for t in np.linspace(0.0, 3600.0, 400):
         p, R, _ = reference_pose(float(t), ReferenceParams())

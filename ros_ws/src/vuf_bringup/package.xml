@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>vuf_msgs_py</exec_depend>
+  <exec_depend>vuf_description</exec_depend>
   <exec_depend>vuf_arm_sim</exec_depend>
   <exec_depend>vuf_controller</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -9,7 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>vuf_msgs_py</exec_depend>
-  <exec_depend>vuf_arm_sim</exec_depend>
+  <exec_depend>vuf_description</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -1,6 +1,7 @@
 """The core backend: the graph's three stages stepped in one process, no ROS graph.
 
-The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop`), fed with
+The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop` built from the
+URDF text arm_sim publishes), fed with
 the same numbers the nodes read from their messages (decoded from the same CDR bytes), and
 every message encoded by the same `vuf_msgs_py.cdr` functions the nodes publish with and
 written to the same kind of bag (by a `BagWriterProcess`, on the other core): the analysis
@@ -17,9 +18,9 @@ import numpy as np
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from vuf_arm_sim.model import JOINT_NAMES
 from vuf_arm_sim.simulation import ArmSimulation, SimParams
-from vuf_arm_sim.urdf import load_urdf_text
+from vuf_description.model import JOINT_NAMES
+from vuf_description.urdf import urdf_text
 from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import ImpedanceStage
 from vuf_msgs_py import cdr, messages, state_layout, topics
@@ -46,13 +47,14 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
     sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
                                                            initial_positions=tuple(initial_positions(scenario)),
                                                            force_reflex=force_reflex(stage.safety_params)))
-    inner = InnerLoop(sim.plant.dynamics)
+    urdf = urdf_text(scenario.plant.arm)  # what arm_sim publishes and ik_pid builds its model from
+    inner = InnerLoop.from_urdf(urdf)
     inner_params = InnerLoopParams(scenario.reference_params(), scenario.pid, scenario.ik)
     inner_state = InnerLoopState()
     bag_dir = Path(out_dir) / "bag"
     writer = BagWriterProcess(bag_dir)
     write = _writer(writer)
-    write(topics.ROBOT_DESCRIPTION, String(data=load_urdf_text()), 0)
+    write(topics.ROBOT_DESCRIPTION, String(data=urdf), 0)
     diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
     start = time.monotonic()
     last_report = 0.0

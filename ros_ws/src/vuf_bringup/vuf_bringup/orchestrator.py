@@ -26,10 +26,10 @@ from typing import Callable, Dict, List, Optional
 import yaml
 
 from vuf_msgs_py import topics
-from vuf_arm_sim.model import TOOL_ROTATION
 from vuf_arm_sim.protective_stop import REFLEX_RATIO
-from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
-from vuf_controller.ik import solve
+from vuf_controller.robot_model import RobotModel, make_ik
+from vuf_description.arms import arm as arm_by_name
+from vuf_description.urdf import urdf_text
 from vuf_controller.safety import SafetyParams
 from vuf_controller.reference import reference_pose
 
@@ -67,9 +67,11 @@ class GraphRunResult:
 
 
 def initial_positions(scenario: Scenario) -> List[float]:
-    """Joint angles of the scenario's start pose (reference at t = 0), by the same IK ik_pid runs."""
+    """Joint angles of the scenario's start pose (reference at t = 0) on its arm, by the same IK
+    ik_pid runs (built from the same URDF), from the arm's start seed (vuf_description)."""
     p, R, _v = reference_pose(0.0, scenario.reference_params())
-    result = solve(p, R, DEFAULT_INITIAL_POSITIONS)
+    ik = make_ik(RobotModel(urdf_text(scenario.plant.arm)), scenario.ik)
+    result = ik.solve(p, R, arm_by_name(scenario.plant.arm).start.seed)
     if not result.ok:
         raise ValueError(f"scenario {scenario.name}: start pose {list(p)} is not reachable: {result.reason}")
     return [float(v) for v in result.q]
@@ -102,6 +104,7 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
                                  **_section_values(scenario.controller, "controller"),
                                  "wait_for_matches": [f"{topics.OFFSET}=2", f"{topics.IMPEDANCE_STATE}=1"], **sched},
         "ik_pid": {"use_sim_time": True, "dt": run.dt, "lockstep": run.mode == "lockstep",
+                   "robot_description": urdf_text(scenario.plant.arm),
                    "reference": _section_values(scenario.reference_params(), "reference"),
                    "pid": _section_values(scenario.pid, "pid"), "ik": _section_values(scenario.ik, "ik"),
                    "wait_for_matches": [f"{topics.TORQUE_CMD}=1", f"{topics.REFERENCE_POSE}=1"], **sched},

@@ -121,11 +121,12 @@ def arm_sim_report(bag_dir: Path) -> Dict[str, str]:
 
 
 def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_time_s: float) -> Dict[str, Any]:
-    from vuf_arm_sim.model import DEFAULT_ARM
+    from vuf_description.arms import arm
 
     computed = compute_metrics(series, scenario.task.f_r)
-    computed.update(peak_metrics(series, np.array([link.velocity_limit for link in DEFAULT_ARM.links])))
+    computed.update(peak_metrics(series, arm(scenario.plant.arm).velocity_limits))
     return {"scenario": scenario.name, "strategy": scenario.controller.strategy, "backend": backend,
+            "arm": scenario.plant.arm,
             "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
             "real_time_factor": round(scenario.run.duration / wall_time_s, 3) if wall_time_s > 0 else None,
             **computed, "guard": guard_metrics(series, scenario.controller)}

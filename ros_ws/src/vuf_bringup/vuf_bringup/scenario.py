@@ -17,7 +17,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 import yaml
 
 from vuf_arm_sim.environment import EnvironmentParams
-from vuf_arm_sim.model import PRECONTACT_GAP, START_Y, START_Z
+from vuf_description.model import PRECONTACT_GAP, START_Y, START_Z
 from vuf_arm_sim.plant import PlantParams
 from vuf_arm_sim.sensor import SensorParams
 from vuf_controller.ik import IKParams
@@ -245,11 +245,34 @@ def load(name_or_path: str, overrides: Sequence[str] = (), strategy: Optional[st
     return from_dict(data, source)
 
 
+def arm_defaults(arm: str) -> Dict[str, Dict[str, Any]]:
+    """The per-arm scenario defaults ``vuf_bringup/arms/<arm>.yaml`` (joint PID gains and limits
+    tuned to that arm), {} for an arm without a file (the Table 2 arm: the dataclass defaults)."""
+    path = resources.files("vuf_bringup") / "arms" / f"{arm}.yaml"
+    if not isinstance(arm, str) or not path.is_file():
+        return {}
+    return _yaml(path.read_text(), f"vuf_bringup/arms/{arm}.yaml") or {}
+
+
+def with_arm_defaults(data: Mapping[str, Any], source: str) -> Dict[str, Any]:
+    """`data` with the defaults of its plant.arm under every key the scenario does not set."""
+    plant = data.get("plant") or {}
+    arm = plant.get("arm", PlantParams.arm) if isinstance(plant, Mapping) else PlantParams.arm
+    out = dict(data)
+    for section, values in arm_defaults(arm).items():
+        given = out.get(section) or {}
+        if not isinstance(given, Mapping):
+            raise ValueError(f"scenario {source}: section {section!r} must be a mapping, got {given!r}")
+        out[section] = {**values, **given}
+    return out
+
+
 def from_dict(data: Mapping[str, Any], source: str = "mapping") -> Scenario:
     """Validate a scenario given as a mapping (a parsed YAML file, or `Scenario.to_dict()`: a
     sweep ships resolved scenarios to its workers this way)."""
     if not isinstance(data, Mapping):
         raise ValueError(f"scenario {source}: expected a mapping at the top level, got {type(data).__name__}")
+    data = with_arm_defaults(data, source)
     top = {k: v for k, v in data.items() if k not in SECTIONS}
     run = _build(RunParams, "", top, source)
     _check_timing(run, source)

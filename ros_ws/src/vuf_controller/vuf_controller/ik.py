@@ -1,7 +1,7 @@
-"""Closed-form inverse kinematics of the spherical-wrist arm defined in `vuf_arm_sim.model`.
+"""Closed-form inverse kinematics of the spherical-wrist 6R arm (Kong & Huang's Table 2 arm).
 
-Geometry (model docstring): every joint origin is a translation along the parent's z, j1/j4/j6
-turn about ±z, j2/j3/j5 about ±y. With effective angles a_i = s_i*q_i (s_i the axis sign), the
+Geometry (`WristGeometry`, read from the URDF by `robot_model.spherical_wrist`): every joint
+origin is a translation along the parent's z, j1/j4/j6 turn about ±z, j2/j3/j5 about ±y. With effective angles a_i = s_i*q_i (s_i the axis sign), the
 chain is Rz(a1) Tz(L1) Ry(a2) Tz(L2) Ry(a3) Tz(L3+L4) [wrist centre W] Rz(a4) Ry(a5) Tz(L5)
 Rz(a6) Tz(L6), so
 
@@ -32,13 +32,10 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from vuf_arm_sim.model import DEFAULT_ARM, ArmModel
-
 Joints = Tuple[float, float, float, float, float, float]
 
 _TWO_PI = 2.0 * math.pi
 _TIE = 1e-9  # rad: theta1 values closer than this count as the same branch
-_AXES = ("z", "y", "y", "z", "y", "z")  # the family of arms this solver handles
 
 
 def _meta(lo: float, hi: float, unit: str, description: str) -> dict:
@@ -68,11 +65,21 @@ class IKParams:
     residual_tol: float = field(
         default=1e-8, metadata=_meta(1e-15, 1e-2, "m or rad", "largest FK residual (position "
                                      "m, orientation rad) of a solution reported ok"))
+    dls_damping: float = field(
+        default=1e-3, metadata=_meta(1e-8, 1.0, "m", "damping lambda of the damped-least-squares "
+                                     "IK (arms without a spherical wrist): dq = J^T (J J^T + "
+                                     "lambda^2 I)^-1 e"))
+    dls_max_iterations: int = field(
+        default=50, metadata=_meta(1, 10000, "1", "iterations of the damped-least-squares IK per "
+                                   "call before the target counts as unreachable"))
 
     def __post_init__(self) -> None:
         for f in fields(self):
             lo, hi = f.metadata["range"]
             values = getattr(self, f.name)
+            if f.name == "dls_max_iterations":
+                if isinstance(values, bool) or not isinstance(values, int):
+                    raise ValueError(f"IKParams.dls_max_iterations={values!r}: expected an integer")
             if f.name == "weights":
                 try:
                     values = tuple(float(v) for v in values)
@@ -140,38 +147,36 @@ def _all_finite(values: Sequence[float]) -> bool:
         return False
 
 
-def _check_convention(model: ArmModel) -> Tuple[float, ...]:
-    """Axis signs s_i of `model`; raises if the model leaves the family this solver handles."""
-    signs = []
-    for i, (link, kind) in enumerate(zip(model.links, _AXES)):
-        ax = tuple(float(a) for a in link.axis)
-        k = 2 if kind == "z" else 1
-        others = [abs(ax[j]) for j in range(3) if j != k]
-        if not (abs(abs(ax[k]) - 1.0) < 1e-12 and max(others) < 1e-12):
-            raise ValueError(f"joint{i + 1} axis {ax}: the closed-form IK expects +/-{kind}")
-        signs.append(math.copysign(1.0, ax[k]))
-    for i, o in enumerate(model.joint_origins()):
-        if abs(o[0]) > 1e-12 or abs(o[1]) > 1e-12:
-            raise ValueError(f"origin {i} = {o}: the closed-form IK expects pure z offsets")
-    return tuple(signs)
+@dataclass(frozen=True)
+class WristGeometry:
+    """What the closed form needs of the arm: axis signs s_i (joint i turns about s_i*z or s_i*y
+    of its frame), the z offsets of joint1..joint6 and of the tool frame in their parents'
+    frames (7 values), and the joint limits (rad)."""
+
+    signs: Tuple[float, ...]
+    offsets: Tuple[float, ...]
+    lower: Tuple[float, ...]
+    upper: Tuple[float, ...]
 
 
 class ArmIK:
-    """Closed-form IK and fast FK of one `ArmModel` (geometry read once, at construction)."""
+    """Closed-form IK and fast FK of one `WristGeometry` (read once, at construction)."""
 
-    def __init__(self, model: ArmModel = DEFAULT_ARM, params: IKParams = IKParams()) -> None:
-        self.model = model
+    closed_form = True
+
+    def __init__(self, geometry: WristGeometry, params: IKParams = IKParams()) -> None:
+        self.geometry = geometry
         self.params = params
-        self._s = _check_convention(model)
-        z = [o[2] for o in model.joint_origins()]
+        self._s = tuple(geometry.signs)
+        z = list(geometry.offsets)
         self._z_shoulder = z[0] + z[1]
         self._l2 = z[2]
         self._d = z[3] + z[4]  # shoulder-side length of the forearm: elbow to wrist centre
         self._d6 = z[5] + z[6]  # wrist centre to tool tip
         self._r_max = self._l2 + self._d
         self._r_min = abs(self._l2 - self._d)
-        self._lo = tuple(float(v) for v in model.lower)
-        self._hi = tuple(float(v) for v in model.upper)
+        self._lo = tuple(float(v) for v in geometry.lower)
+        self._hi = tuple(float(v) for v in geometry.upper)
         self._wide = tuple(h - l >= _TWO_PI for l, h in zip(self._lo, self._hi))
         self._single = not any(self._wide[:5])
 
@@ -479,26 +484,3 @@ class ArmIK:
         if self._r_min <= rho <= self._r_max:
             return np.asarray(p, dtype=float).copy()
         return np.asarray(p, dtype=float) + (np.array(self._shell_point(tuple(w), rho)) - w)
-
-
-DEFAULT_IK = ArmIK()
-
-
-def fk(q: Sequence[float]) -> Tuple[np.ndarray, np.ndarray]:
-    """Tool (p, R) of the default arm."""
-    return DEFAULT_IK.fk(q)
-
-
-def solve(p: Sequence[float], R, q_current: Sequence[float]) -> IKResult:
-    """IK of the default arm, nearest q_current."""
-    return DEFAULT_IK.solve(p, R, q_current)
-
-
-def solve_all(p: Sequence[float], R, q_current: Optional[Sequence[float]] = None) -> List[Joints]:
-    """All in-range IK solutions of the default arm."""
-    return DEFAULT_IK.solve_all(p, R, q_current)
-
-
-def nearest_reachable(p: Sequence[float], R) -> np.ndarray:
-    """Nearest reachable tool position of the default arm for orientation R."""
-    return DEFAULT_IK.nearest_reachable(p, R)

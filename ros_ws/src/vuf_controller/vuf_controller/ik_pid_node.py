@@ -1,5 +1,11 @@
 """ik_pid: reference + impedance offset → IK → joint PID → /joint_torque_cmd.
 
+The arm comes from its URDF only: the ``robot_description`` parameter, or (left empty, as with
+`ros2 run` beside any driver that publishes it) the latched /robot_description topic. Joint
+states that arrive before the description are kept and answered once it is there; a
+description that Pinocchio cannot build, or that does not have six revolute joints and the
+``tool_frame``, stops the node with the reason.
+
 Lockstep: the torque for the joint state stamped t_k is computed once the offset stamped t_k
 has arrived too, and is stamped t_k. Realtime: every joint state is answered at once with
 the latest offset.
@@ -23,8 +29,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
-from vuf_arm_sim.model import JOINT_NAMES
 from vuf_msgs_py import cdr, messages, topics
 from vuf_msgs_py.params import ParameterBinding
 from vuf_msgs_py.qos import qos_for
@@ -53,6 +59,11 @@ class IkPidParams:
                        "damping (default 50 ms)"})
     wait_for_matches: Tuple[str, ...] = field(default=("/joint_torque_cmd=1",), metadata={
         "description": "publish nothing before these endpoints are matched ('/topic=n')", "read_only": True})
+    robot_description: str = field(default="", metadata={
+        "description": "URDF of the arm (IK, gravity feed-forward, limits); empty: read the latched "
+                       "/robot_description topic", "read_only": True})
+    tool_frame: str = field(default="tool0", metadata={
+        "description": "URDF frame the reference pose and the IK are about", "read_only": True})
 
 
 PARAMETER_GROUPS = (("", IkPidParams()), ("reference", ReferenceParams()), ("pid", PIDParams()), ("ik", IKParams()),
@@ -64,7 +75,8 @@ class IkPidNode(Node):
         super().__init__("ik_pid")
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
-        self.loop = InnerLoop()
+        self.loop = None  # InnerLoop once the URDF is known
+        self.joint_names = ()
         self.state = InnerLoopState()
         self.joints = {}  # stamp -> (q, qd) waiting for its offset (lockstep)
         self.offsets = {}  # stamp -> delta_x waiting for its joint state (lockstep)
@@ -91,6 +103,11 @@ class IkPidNode(Node):
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, qos_for(topics.JOINT_STATES),
                                  raw=True)
         self.create_subscription(Vector3Stamped, topics.OFFSET, self._on_offset, qos_for(topics.OFFSET), raw=True)
+        if self.params[""].robot_description:
+            self._set_description(self.params[""].robot_description, "the robot_description parameter")
+        else:
+            self.create_subscription(String, topics.ROBOT_DESCRIPTION, self._on_description,
+                                     qos_for(topics.ROBOT_DESCRIPTION))
         # Timers (sim time with use_sim_time)
         self.create_timer(0.002, self._on_tick)
         safety.refuse_unknown_parameters(self)
@@ -100,7 +117,26 @@ class IkPidNode(Node):
     def _inner_params(self) -> InnerLoopParams:
         return InnerLoopParams(self.params["reference"], self.params["pid"], self.params["ik"])
 
+    def _set_description(self, urdf: str, where: str) -> None:
+        """Build the inner loop from the URDF (ValueError with the reason if it cannot)."""
+        loop = InnerLoop.from_urdf(urdf, self.params[""].tool_frame)
+        self.loop, self.joint_names = loop, loop.robot.joint_names
+        ik = "closed form (spherical wrist)" if loop.robot.wrist is not None else \
+            f"damped least squares ({loop.robot.wrist_reason})"
+        self.get_logger().info(f"arm from {where}: joints {list(self.joint_names)}, IK {ik}")
+
     # Callbacks
+    def _on_description(self, msg: String) -> None:
+        if self.loop is not None:
+            return  # the arm does not change under a running loop
+        try:
+            self._set_description(msg.data, topics.ROBOT_DESCRIPTION)
+        except ValueError as err:
+            self.get_logger().error(f"cannot use {topics.ROBOT_DESCRIPTION}: {err}")
+            self.exit_code, self.finished = 2, True
+            return
+        self._flush()
+
     def _on_joints(self, data: bytes) -> None:
         try:
             msg = cdr.read_joint_state(data)
@@ -108,7 +144,7 @@ class IkPidNode(Node):
             self._drop(self.last_out_ns, f"unreadable joint state: {err}")
             return
         stamp = msg.t_ns
-        if msg.name != JOINT_NAMES or len(msg.position) != 6 or len(msg.velocity) != 6 \
+        if (self.loop is not None and msg.name != self.joint_names) or len(msg.position) != 6 or len(msg.velocity) != 6 \
                 or not messages.all_finite(list(msg.position) + list(msg.velocity)):
             self._drop(stamp, f"joint state: names {list(msg.name)}, {len(msg.position)} positions, "
                               f"{len(msg.velocity)} velocities, finite: "
@@ -149,7 +185,7 @@ class IkPidNode(Node):
         return stamp - newest > self.params[""].input_timeout * 1e9
 
     def _flush(self) -> None:
-        if not self.joints or not self.gate.ready():
+        if not self.joints or self.loop is None or not self.gate.ready():
             return
         p = self.params[""]
         if not p.use_offset or not p.lockstep:
@@ -173,7 +209,7 @@ class IkPidNode(Node):
     def _on_tick(self) -> None:
         self._flush()
         clock = self.get_clock()
-        if self.last_joint is None or not clock.ros_time_is_active or not self.gate.ready():
+        if self.last_joint is None or self.loop is None or not clock.ros_time_is_active or not self.gate.ready():
             return  # staleness is judged in sim time only
         now = clock.now().nanoseconds
         if now > self.last_out_ns and now - self.last_joint[0] > self.params[""].input_timeout * 1e9:
@@ -197,7 +233,7 @@ class IkPidNode(Node):
 
     def _publish(self, stamp: int, out) -> None:
         self.last_out_ns = max(self.last_out_ns, stamp)
-        self.pub_torque.publish(cdr.joint_state(stamp, JOINT_NAMES, effort=out.tau))
+        self.pub_torque.publish(cdr.joint_state(stamp, self.joint_names, effort=out.tau))
         self.pub_reference.publish(cdr.pose_stamped(stamp, out.p_ref, messages.quaternion_from_matrix(out.R_ref)))
         if out.hold or out.ik_reason or out.fault or True in out.saturated or self.diag_gate.key is not None \
                 or messages.seconds(stamp) - self.t_dropped < safety.DIAGNOSTICS_EVERY_S:
@@ -213,7 +249,7 @@ class IkPidNode(Node):
         if out.ik_reason:
             seen["ik"] = (safety.WARN, out.ik_reason, t)
         if True in out.saturated:
-            joints = [JOINT_NAMES[i] for i, s in enumerate(out.saturated) if s]
+            joints = [self.joint_names[i] for i, s in enumerate(out.saturated) if s]
             seen["saturated"] = (safety.WARN, f"torque saturated at the effort limit on {joints}", t)
         if out.fault:
             seen["input"] = (safety.WARN, out.fault, t)

@@ -3,11 +3,15 @@
 `step(state, inputs, params, dt)` is what the ik_pid node and the core backend both run:
 
 1. commanded tool pose = x_r(t) + Δx along +x (Eq. 1), x_r from `reference.reference_pose`;
-2. closed-form IK, seeded with the last target (continuity), nearest solution;
-   an unreachable target is replaced by the nearest reachable point (reported);
-   no solution at all holds the last target;
+2. IK seeded with the last target (continuity): closed form for the spherical-wrist arm,
+   damped least squares otherwise (`robot_model.make_ik`); an unreachable target is replaced
+   by the nearest reachable point (reported); no solution at all holds the last target;
 3. qd_des = finite difference of the IK target over dt (velocity feed-forward);
-4. joint PID with gravity feed-forward G(q) from the model (Pinocchio).
+4. joint PID with gravity feed-forward G(q), torques limited to min(pid.effort_limit, the
+   URDF's effort limits).
+
+The arm is a `robot_model.RobotModel` built from a URDF string (`InnerLoop.from_urdf`): the
+ik_pid node and the core backend build it the same way from the same text.
 
 `hold` is what ik_pid runs on stale input (DESIGN §9): the joints held at the last IK target
 with damping (PID to that target with qd_des = 0); the next `step` after a hold starts with
@@ -17,18 +21,16 @@ result (a corrupted state) restarts the PID and commands the clamped gravity tor
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from vuf_arm_sim.dynamics import ArmDynamics
-from vuf_arm_sim.model import DEFAULT_ARM
-
 from . import pid
 from .pid import N_JOINTS
-from .ik import ArmIK, IKParams
+from .ik import IKParams
 from .reference import ReferenceParams, reference_pose
+from .robot_model import TOOL_FRAME, RobotModel, make_ik
 
 
 @dataclass(frozen=True)
@@ -72,15 +74,32 @@ class InnerLoopOutput:
 class InnerLoop:
     """Holds the model-dependent solvers (IK, Pinocchio data); the state lives outside."""
 
-    def __init__(self, dynamics: Optional[ArmDynamics] = None) -> None:
-        self.dynamics = dynamics or ArmDynamics(DEFAULT_ARM)
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
         self._ik_params: Optional[IKParams] = None
-        self._ik: Optional[ArmIK] = None
+        self._ik = None
+        self._pid_given: Optional[pid.PIDParams] = None
+        self._pid_used: Optional[pid.PIDParams] = None
 
-    def _solver(self, params: IKParams) -> ArmIK:
+    @classmethod
+    def from_urdf(cls, urdf_text: str, tool_frame: str = TOOL_FRAME) -> "InnerLoop":
+        return cls(RobotModel(urdf_text, tool_frame))
+
+    def _solver(self, params: IKParams):
         if params is not self._ik_params:
-            self._ik, self._ik_params = ArmIK(self.dynamics.arm, params), params
+            self._ik, self._ik_params = make_ik(self.robot, params), params
         return self._ik
+
+    def _pid_params(self, params: pid.PIDParams) -> pid.PIDParams:
+        """`params` with torque and integral limits no larger than the URDF's effort limits."""
+        if params is not self._pid_given:
+            urdf = self.robot.effort_limits.tolist()
+            effort = tuple(min(a, b) for a, b in zip(params.effort_limit, urdf))
+            integral = tuple(min(a, b) for a, b in zip(params.integral_limit, effort))
+            used = params if effort == tuple(params.effort_limit) and integral == tuple(params.integral_limit) \
+                else replace(params, effort_limit=effort, integral_limit=integral)
+            self._pid_given, self._pid_used = params, used
+        return self._pid_used
 
     def step(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams,
              dt: float) -> Tuple[InnerLoopState, InnerLoopOutput]:
@@ -130,13 +149,14 @@ class InnerLoop:
     def _pid(self, pid_state: pid.PIDState, q, qd, q_des, qd_des, params: InnerLoopParams, dt: float):
         """Joint PID with gravity feed-forward; a non-finite (or, held from a corrupted state,
         out-of-limit) torque restarts the PID at the clamped G(q)."""
-        tau_g = self.dynamics.gravity(np.asarray(q)) if len(q) == N_JOINTS and all(math.isfinite(v) for v in q) \
+        pid_params = self._pid_params(params.pid)
+        tau_g = self.robot.gravity(np.asarray(q)) if len(q) == N_JOINTS and all(math.isfinite(v) for v in q) \
             else None
         new, out = pid.step(pid_state, pid.PIDInputs(q, qd, q_des, qd_des,
                                                      tau_g if tau_g is not None else [math.nan] * 6),
-                            params.pid, dt)
+                            pid_params, dt)
         tau = tuple(out.tau)
-        limits = params.pid.effort_limit
+        limits = pid_params.effort_limit
         # The PID clamps what it computes; a torque it holds (out.fault) comes from the state.
         if math.isfinite(sum(tau)) and (not out.fault or all(abs(v) <= lim for v, lim in zip(tau, limits))):
             return new, tau, tuple(out.saturated), out.fault

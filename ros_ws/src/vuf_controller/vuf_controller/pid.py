@@ -3,7 +3,7 @@
     tau = G(q) + kp*e + ki*integral(e) + kd*(qd_des - qd),   e = q_des - q,
     |tau_i| <= effort_limit_i
 
-G(q) is an input (the caller computes it, e.g. with `vuf_arm_sim.dynamics.ArmDynamics.gravity`).
+G(q) is an input (the caller computes it, e.g. with `robot_model.RobotModel.gravity`).
 The derivative acts on the measured joint velocity (no differentiation of a noisy or stepping
 q_des: pass qd_des = 0 for pure derivative-on-measurement). Anti-windup: the integral stops
 growing while the output is saturated in the direction of the error (conditional integration)
@@ -18,7 +18,7 @@ is friction-dominated: its smooth Coulomb friction acts at rest as a damper of f
 2 N*m*s/rad on 0.0011 kg*m^2, so the inertia rule (kp = 4) would leave a slow, poorly damped
 friction-integral mode (1.7 s period); J6_GAINS are placed on the loop (kd + b) s^2 + kp s +
 ki instead (zeta ~ 0.9 at rest). Linearised MIMO plant, zero-order hold at dt = 2 ms: gain
-margin 2.2 (all gains scaled together) at every task-path pose. On vuf_arm_sim.plant the
+margin 2.2 (all gains scaled together) at every task-path pose. On the simulated plant the
 static tool compliance of the proportional action along x is <= 0.33 mm/N over the task path
 (`static_compliance`); the integral removes it in ~0.3 s.
 
@@ -34,13 +34,14 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from vuf_arm_sim.model import DEFAULT_ARM
-
 N_JOINTS = 6
 OMEGA = 60.0  # rad/s, nominal closed-loop bandwidth of every joint
 ZETA = 0.7  # nominal damping ratio
 NOMINAL_INERTIA = (0.56, 0.85, 1.0, 0.12, 0.16, 0.0011)  # kg*m^2, see the module docstring
 J6_GAINS = (40.0, 200.0, 0.2)  # kp, ki, kd of joint 6 (friction-dominated, see above)
+# Default torque limits: the Table 2 arm's URDF effort limits (vuf_description.kong_huang); the
+# inner loop never exceeds the limits of the URDF it runs (InnerLoop._pid_params), any arm.
+EFFORT_LIMITS = (150.0, 150.0, 100.0, 30.0, 30.0, 30.0)  # N*m
 
 Vector = Tuple[float, ...]
 
@@ -71,10 +72,10 @@ class PIDParams:
     kd: Vector = field(default=_KD, metadata=_meta(
         0.0, 1e4, "N*m*s/rad", "derivative gain per joint (on qd_des - qd)"))
     integral_limit: Vector = field(
-        default=tuple(0.2 * float(e) for e in DEFAULT_ARM.effort_limits),
+        default=tuple(0.2 * e for e in EFFORT_LIMITS),
         metadata=_meta(0.0, 1e4, "N*m", "bound on |ki*integral| per joint (anti-windup)"))
     effort_limit: Vector = field(
-        default=tuple(float(e) for e in DEFAULT_ARM.effort_limits),
+        default=EFFORT_LIMITS,
         metadata=_meta(0.0, 1e4, "N*m", "torque limit per joint (|tau| <= limit)"))
 
     def __post_init__(self) -> None:

@@ -1,6 +1,6 @@
 """Nominal tool reference x_r(t) of the scenario and the commanded pose x_r + Δx (DESIGN §4, §6).
 
-The tool starts at `vuf_arm_sim.model.start_tool_position(x_e)` (PRECONTACT_GAP short of the
+The tool starts at `vuf_description.model.start_tool_position(x_e)` (PRECONTACT_GAP short of the
 surface) in `TOOL_ROTATION` and moves along +y at the tangential speed until it has gone the
 path's `length` (default 0.5 m: a 25 s run at 0.02 m/s, the shipped scenarios), then holds
 there (DESIGN §6): a graph started by hand and left running never drives the arm out of its
@@ -15,7 +15,7 @@ from typing import Tuple
 
 import numpy as np
 
-from vuf_arm_sim.model import (PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION,
+from vuf_description.model import (PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION,
                                start_tool_position)
 
 DEFAULT_X_E = 0.4  # m, DESIGN §4
