@@ -1,6 +1,6 @@
 """Benchmark of the inner loop's own work: one IK call and one joint-PID step.
 
-IK: `ik.solve(p, R, q_current)` (closed form, joint ranges, nearest-solution selection and the
+IK: `SOLVER.solve(p, R, q_current)` (closed form, joint ranges, nearest-solution selection and the
 FK residual check) on the commanded poses of the default 25 s run, q_current = the previous
 solution, as the ik_pid node calls it. PID: `pid.step` with numpy inputs as the node has
 them. Budget (DESIGN §10, issue): IK <= 20 us, PID <= 5 us of a <= 100 us closed-loop step.
@@ -19,8 +19,12 @@ import time
 
 import numpy as np
 
-from vuf_controller import ik, pid
+from vuf_controller import pid
+from vuf_controller.robot_model import RobotModel, make_ik
+from vuf_description.urdf import urdf_text
 from vuf_controller.reference import ReferenceParams, commanded_pose
+
+SOLVER = make_ik(RobotModel(urdf_text("kong_huang")))  # the closed form
 
 BATCH = 100
 BATCHES = 200
@@ -46,13 +50,13 @@ def _per_call_us(fn, args_list) -> dict:
 def _task_path(n: int):
     """(p, R, q_previous) along the default run with a smooth impedance offset."""
     ref = ReferenceParams()
-    q_prev = np.array(ik.solve(*commanded_pose(0.0, 0.0, ref), np.zeros(6)).q)
+    q_prev = np.array(SOLVER.solve(*commanded_pose(0.0, 0.0, ref), np.zeros(6)).q)
     out = []
     for k in range(n):
         t = 25.0 * k / n
         p, R = commanded_pose(t, 0.01 * (1.0 - math.cos(t)), ref)
         out.append((p, R, q_prev))
-        res = ik.solve(p, R, q_prev)
+        res = SOLVER.solve(p, R, q_prev)
         assert res.ok, res.reason
         q_prev = np.array(res.q)
     return out
@@ -60,7 +64,7 @@ def _task_path(n: int):
 
 def main() -> None:
     path = _task_path(2000)
-    solver = ik.DEFAULT_IK
+    solver = SOLVER
     ik_solve = _per_call_us(solver.solve, path)
     ik_all = _per_call_us(solver.solve_all, [(p, R) for p, R, _ in path])
     fk = _per_call_us(solver.fk, [(q,) for _, _, q in path])

@@ -24,7 +24,7 @@ from pathlib import Path
 
 
 from vuf_bringup import scenario as scenarios
-from vuf_arm_sim.model import DEFAULT_ARM
+from vuf_description.arms import DEFAULT_ARM
 from vuf_bringup.analysis.metrics import peak_metrics
 from vuf_bringup.bag.reader import BagReader, load_series
 from vuf_bringup.orchestrator import GraphRun, lock_domain
@@ -74,7 +74,7 @@ def bench(rate: int, duration: float, busy_loops: int = 0) -> dict:
                 if msg.topic == topics.DIAGNOSTICS:
                     arm_sim = [st for st in msg.decoded.status if st.name == "arm_sim"]
                     last_diag = arm_sim[0] if arm_sim else last_diag  # the nodes share /diagnostics
-            peaks = peak_metrics(load_series(result.bag_dir), [link.velocity_limit for link in DEFAULT_ARM.links])
+            peaks = peak_metrics(load_series(result.bag_dir), DEFAULT_ARM.velocity_limits)
     finally:
         for proc in busy:
             proc.kill()

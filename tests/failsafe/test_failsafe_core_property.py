@@ -10,12 +10,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vuf_arm_sim.environment import EnvironmentParams
-from vuf_arm_sim.model import DEFAULT_ARM, JOINT_NAMES
+from vuf_description.arms import DEFAULT_ARM
+from vuf_description.model import JOINT_NAMES
+from vuf_description.urdf import urdf_text
 from vuf_arm_sim.plant import PlantParams
 from vuf_arm_sim.protective_stop import ProtectiveStop
 from vuf_arm_sim.simulation import ArmSimulation, SimParams, check_torque
 from vuf_controller import pid, strategies
-from vuf_controller.ik import DEFAULT_IK
+from vuf_controller.robot_model import RobotModel, make_ik
 from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import ImpedanceStage
 from vuf_controller.params import ControllerParams
@@ -26,6 +28,7 @@ SPECIAL = [math.nan, math.inf, -math.inf, 1e300, -1e300, 0.0, -0.0, 5e-324]
 WILD = st.one_of(st.sampled_from(SPECIAL), st.floats(allow_nan=True, allow_infinity=True), st.floats(-10.0, 10.0))
 FINITE_WILD = st.one_of(st.sampled_from([1e300, -1e300, 0.0, 5e-324]), st.floats(-1e6, 1e6), st.floats(-10.0, 10.0))
 LIMITS = [float(v) for v in DEFAULT_ARM.effort_limits]
+DEFAULT_IK = make_ik(RobotModel(urdf_text("kong_huang")))
 LO, HI = DEFAULT_ARM.lower, DEFAULT_ARM.upper
 RUN = settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -112,7 +115,7 @@ def test_pid_torque_is_finite_and_within_the_limits(state, q, qd, q_des, qd_des,
 
 
 # -- inner loop (IK + PID + hold) ------------------------------------------------------------
-INNER = InnerLoop()
+INNER = InnerLoop.from_urdf(urdf_text("kong_huang"))
 INNER_PARAMS = InnerLoopParams(ReferenceParams.from_surface(0.4))
 
 

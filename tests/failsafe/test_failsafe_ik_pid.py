@@ -11,7 +11,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from sensor_msgs.msg import JointState
 
-from vuf_arm_sim.model import DEFAULT_ARM, JOINT_NAMES
+from vuf_description.kong_huang import TABLE2_LINKS
+from vuf_description.model import JOINT_NAMES
 from vuf_msgs_py import messages, topics
 from vuf_msgs_py.qos import qos_for
 
@@ -122,7 +123,7 @@ def test_unreachable_target_goes_to_the_nearest_reachable_point(launch, ros_prob
     assert len(warn) <= 2, "reported when it starts and every 1 s of sim time"
     # The wrist centre (measured pose, Pinocchio's FK in arm_sim) sits on the workspace shell, on
     # the line from the shoulder to the commanded wrist centre.
-    lengths = [link.length for link in DEFAULT_ARM.links]
+    lengths = [link.length for link in TABLE2_LINKS]
     shoulder = np.array([0.0, 0.0, lengths[0]])
     r_max, d6 = lengths[1] + lengths[2] + lengths[3], lengths[4] + lengths[5]
     worst_r, worst_angle = 0.0, 0.0
@@ -169,14 +170,19 @@ def test_stale_joint_states_hold_the_last_pose_while_the_clock_goes_on(launch, r
     then only /clock. After input_timeout ik_pid answers each clock tick with the hold torque
     of the last joint state: gravity at that pose (Pinocchio's, independently), nothing more."""
     from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
 
     from vuf_arm_sim.dynamics import ArmDynamics
+    from vuf_description.urdf import urdf_text
     from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
 
     _context, node, executor = ros_probe
     graph = Graph(node)
     pub_joints = node.create_publisher(JointState, topics.JOINT_STATES, qos_for(topics.JOINT_STATES))
     pub_clock = node.create_publisher(Clock, topics.CLOCK_TOPIC, qos_for(topics.CLOCK_TOPIC))
+    # the arm as a driver publishes it (latched): ik_pid builds its model from it
+    pub_urdf = node.create_publisher(String, topics.ROBOT_DESCRIPTION, qos_for(topics.ROBOT_DESCRIPTION))
+    pub_urdf.publish(String(data=urdf_text("kong_huang")))
     launch.start("ik_pid", "-p", "use_sim_time:=true", "-p", "reference.speed:=0.0",  # rests at the start pose
                  "-p", "wait_for_matches:=['/joint_torque_cmd=1', '/reference/pose=1', '/diagnostics=1']")
     deadline = time.monotonic() + 20.0

@@ -35,7 +35,18 @@ def _expected_counts(steps: int, dt: float) -> dict:
 @pytest.mark.parametrize("strategy", ["constant", "vuf_mraic", "ftsmc"])
 @pytest.mark.parametrize("name", scenarios.shipped())
 def test_ros_and_core_backends_equal(name, strategy, tmp_path, ros_domain):
-    sc = scenarios.load(name, strategy=strategy, duration=SHORT)
+    _assert_backends_equal(scenarios.load(name, strategy=strategy, duration=SHORT), tmp_path, ros_domain)
+
+
+@pytest.mark.parametrize("name", scenarios.shipped())
+def test_ros_and_core_backends_equal_on_the_ur5e(name, tmp_path, ros_domain):
+    """The UR5e (damped-least-squares IK, its own PID defaults): both backends build the inner
+    loop from the same URDF text, and ik_pid gets it as its robot_description parameter."""
+    sc = scenarios.load(name, ["plant.arm=ur5e"], strategy="vuf_mraic", duration=SHORT)
+    _assert_backends_equal(sc, tmp_path, ros_domain)
+
+
+def _assert_backends_equal(sc, tmp_path, ros_domain):
     ros = GraphRun(sc, tmp_path / "ros", domain_id=ros_domain).run()
     assert ros.lost == {}, f"the orchestrator reports recorder losses {ros.lost}"
     core = run_core(sc, tmp_path / "core")

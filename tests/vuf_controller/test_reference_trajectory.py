@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from vuf_description.model import PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION, start_tool_position
-from vuf_controller import ik
+from vuf_controller.robot_model import RobotModel, make_ik
+from vuf_description import ARM_NAMES, arm, urdf_text
 from vuf_controller.reference import ReferenceParams, commanded_pose, reference_pose
 
 
@@ -58,14 +59,17 @@ def test_returned_rotation_cannot_be_modified():
     assert TOOL_ROTATION[0, 0] == 1.0
 
 
-def test_whole_run_is_reachable_with_continuous_joints():
-    """25 s at 2 cm/s with the tool pressed 0..2 cm into the default plane."""
+@pytest.mark.parametrize("arm_name", ARM_NAMES)
+def test_whole_run_is_reachable_with_continuous_joints(arm_name):
+    """25 s at 2 cm/s with the tool pressed 0..2 cm into the default plane, on every arm from
+    its start seed (closed form on the Table 2 arm, damped least squares on the UR5e)."""
     params = ReferenceParams()
+    ik = make_ik(RobotModel(urdf_text(arm_name)))
     q_prev = None
     for k in range(0, 12501, 25):  # every 50 ms
         t = k * 0.002
         p, R = commanded_pose(t, 0.01 * (1.0 - math.cos(t)), params)  # smooth 0..2 cm
-        res = ik.solve(p, R, np.zeros(6) if q_prev is None else q_prev)
+        res = ik.solve(p, R, np.array(arm(arm_name).start.seed) if q_prev is None else q_prev)
         assert res.ok, (t, res.reason)
         if q_prev is not None:
             assert np.abs(np.array(res.q) - q_prev).max() < 0.01  # rad per 50 ms

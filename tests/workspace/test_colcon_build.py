@@ -11,7 +11,7 @@ import pytest
 from vuf_bringup.process import PACKAGE_OF_EXECUTABLE
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = ["vuf_msgs_py", "vuf_arm_sim", "vuf_controller", "vuf_bringup"]
+PACKAGES = ["vuf_msgs_py", "vuf_description", "vuf_arm_sim", "vuf_controller", "vuf_bringup"]
 
 
 def ament_prefix(package: str, ament_prefix_path: str) -> Path:

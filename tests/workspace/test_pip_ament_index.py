@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = ("vuf_msgs_py", "vuf_arm_sim", "vuf_controller", "vuf_bringup")
+PACKAGES = ("vuf_msgs_py", "vuf_description", "vuf_arm_sim", "vuf_controller", "vuf_bringup")
 BLOCK = re.compile(r"# --- pip installs register.*?# --- end of the block\n", re.S)
 
 

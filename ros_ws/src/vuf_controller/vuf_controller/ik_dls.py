@@ -12,8 +12,11 @@ with Jacobian transpose, pseudoinverse and damped least squares methods", 2004, 
 q clipped to the joint limits. Away from singularities the damping (1e-3 m) changes the
 contraction per iteration by lambda^2 / sigma_min^2 ~ 1e-5, so each 2 ms target, a few µm from
 the last, converges to ~1e-15 in 2-3 iterations; near a singularity the damping bounds the step.
-The iteration stops when the residual max(|e_p|, |e_R|) is below 1e-13 or |e| stops decreasing,
-and reports ok when it is within `IKParams.residual_tol`. A target it cannot reach ends at
+A step that does not decrease |e| (a joint limit clipped it, or the least-squares pose of an
+unreachable target) is rejected and retried with lambda^2 x 16; an accepted one relaxes lambda^2
+by 4 back toward its floor (Levenberg-Marquardt's rule). The iteration stops when the residual
+max(|e_p|, |e_R|) is below 1e-13, lambda^2 passes 1e4 or after `dls_max_iterations`, and
+reports ok when the residual is within `IKParams.residual_tol`. A target it cannot reach ends at
 the least-squares pose; `IKResult.nearest` is then that pose's position (the inner loop
 re-solves there, as for the closed form's workspace shell). Hand-written rather than
 Pinocchio's example loop because we need the seed, the clipping and the stopping rule above.
@@ -30,6 +33,7 @@ from .ik import IKParams, IKResult
 
 LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _CONVERGED = 1e-13  # m or rad: iterating further only meets rounding
+_MAX_DAMPING = 1e4  # lambda^2 (m^2) beyond which a rejected step ends the search
 
 
 class DLSIK:
@@ -79,15 +83,21 @@ class DLSIK:
         model, data, fid = self._model, self._data, self._fid
         q = np.clip(qc, self._lo, self._hi)
         e, res = self._error(q, p, R)
+        damping = self.params.dls_damping ** 2
+        eye = np.eye(6)
         for _ in range(self.params.dls_max_iterations):
             if res <= _CONVERGED:
                 break
             J = pin.computeFrameJacobian(model, data, q, fid, LOCAL_WORLD_ALIGNED)
-            q_new = np.clip(q + J.T @ np.linalg.solve(J @ J.T + self._eye, e), self._lo, self._hi)
+            q_new = np.clip(q + J.T @ np.linalg.solve(J @ J.T + damping * eye, e), self._lo, self._hi)
             e_new, res_new = self._error(q_new, p, R)
-            if not e_new @ e_new < e @ e:  # no progress: rounding, or the least-squares pose
-                break
-            q, e, res = q_new, e_new, res_new
+            if e_new @ e_new < e @ e:  # accepted: relax the damping back toward lambda
+                q, e, res = q_new, e_new, res_new
+                damping = max(0.25 * damping, self.params.dls_damping ** 2)
+            else:  # rejected (a joint limit or the least-squares pose): damp harder
+                damping *= 16.0
+                if damping > _MAX_DAMPING:
+                    break
         if res <= self.params.residual_tol:
             return IKResult(tuple(q.tolist()), True, res, "")
         nearest = tuple((p - e[:3]).tolist())  # the position the least-squares pose reaches
