@@ -27,6 +27,7 @@ OVERRIDES = [
     (["duration=0.001", "dt=0.002"], "duration = 0.001 is out of range"),
     (["task.f_r=abc"], "task.f_r = 'abc': expected double"),
     (["pid.kp=[1, 2]"], "PIDParams.kp"),
+    (["plant.arm=ur10"], "plant.arm = 'ur10' is not one of ['kong_huang', 'ur5e']"),
     (["controller.d=[1,"], "--set 'controller.d=[1,': not valid YAML"),
 ]
 NODES = [
@@ -35,6 +36,9 @@ NODES = [
     ("impedance_controller", ["-p", "d_min:=100.0", "-p", "d_max:=50.0"], "d_min=100.0: expected <= d_max=50.0"),
     ("ik_pid", ["-p", "input_timeout:=0.0"], "input_timeout"),
     ("ik_pid", ["-p", "pid.kp:=[1.0, 2.0]"], "PIDParams.kp"),
+    ("ik_pid", ["-p", "robot_description:=<robot name='empty'/>"], "Pinocchio cannot build a model"),
+    ("ik_pid", ["-p", "robot_description:=not a urdf"], "expected URDF text"),
+    ("arm_sim", ["-p", "plant.arm:=ur10"], "arm = 'ur10' is not one of ['kong_huang', 'ur5e']"),
     ("arm_sim", ["-p", "environment.ke:=1.0"], "'environment.ke' (did you mean 'environment.k_e'?)"),
     ("arm_sim", ["-p", "environment.k_e:=1.0e9"], "environment.k_e"),
     ("mcap_recorder", ["-p", "output:=/tmp/never-written", "-p", "topics:=['/clok']"], "'/clok'"),
