@@ -1,5 +1,5 @@
 # vuf-force: the two commands a newcomer needs are `make demo` and `make test`.
-# Both create .venv on a fresh machine, install the pinned dependencies and our four
+# Both create .venv on a fresh machine, install the pinned dependencies and our five
 # packages, set AMENT_PREFIX_PATH, and run.
 
 PYTHON ?= python3

@@ -77,6 +77,7 @@ class IkPidNode(Node):
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.loop = None  # InnerLoop once the URDF is known
         self.joint_names = ()
+        self.early_names = set()  # joint-name lists seen before the URDF arrived
         self.state = InnerLoopState()
         self.joints = {}  # stamp -> (q, qd) waiting for its offset (lockstep)
         self.offsets = {}  # stamp -> delta_x waiting for its joint state (lockstep)
@@ -121,6 +122,12 @@ class IkPidNode(Node):
         """Build the inner loop from the URDF (ValueError with the reason if it cannot)."""
         loop = InnerLoop.from_urdf(urdf, self.params[""].tool_frame)
         self.loop, self.joint_names = loop, loop.robot.joint_names
+        if self.early_names - {self.joint_names}:
+            for stamp in sorted(self.joints):
+                self._drop(stamp, f"joint state names {sorted(self.early_names)} != the URDF's "
+                                  f"{list(self.joint_names)}")
+            self.joints.clear()
+        self.early_names = set()
         ik = "closed form (spherical wrist)" if loop.robot.wrist is not None else \
             f"damped least squares ({loop.robot.wrist_reason})"
         self.get_logger().info(f"arm from {where}: joints {list(self.joint_names)}, IK {ik}")
@@ -152,6 +159,8 @@ class IkPidNode(Node):
             return
         if self.first_joint_ns is None:
             self.first_joint_ns = stamp
+        if self.loop is None:
+            self.early_names.add(tuple(msg.name))  # checked once the URDF names the joints
         self.joints[stamp] = (msg.position, msg.velocity)
         if self.last_joint is None or stamp > self.last_joint[0]:
             self.last_joint = (stamp, self.joints[stamp][0], self.joints[stamp][1])
