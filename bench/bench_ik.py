@@ -25,6 +25,7 @@ from vuf_description.urdf import urdf_text
 from vuf_controller.reference import ReferenceParams, commanded_pose
 
 SOLVER = make_ik(RobotModel(urdf_text("kong_huang")))  # the closed form
+DLS = make_ik(RobotModel(urdf_text("ur5e")))  # damped least squares (the UR5e's offset wrist)
 
 BATCH = 100
 BATCHES = 200
@@ -68,6 +69,14 @@ def main() -> None:
     ik_solve = _per_call_us(solver.solve, path)
     ik_all = _per_call_us(solver.solve_all, [(p, R) for p, R, _ in path])
     fk = _per_call_us(solver.fk, [(q,) for _, _, q in path])
+    # the UR5e on the same path, each call seeded with the previous target (as in ik_pid)
+    from vuf_description import arm
+
+    q_prev, dls_path = np.array(arm("ur5e").start.seed), []
+    for p, R, _q in path:
+        q_prev = np.array(DLS.solve(p, R, q_prev).q)
+        dls_path.append((p, R, q_prev + 1e-5))  # a seed one step's worth away
+    dls_solve = _per_call_us(DLS.solve, dls_path)
 
     params = pid.PIDParams()
     rng = np.random.default_rng(0)
@@ -86,6 +95,7 @@ def main() -> None:
         "ik_solve": ik_solve,
         "ik_solve_all": ik_all,
         "fk": fk,
+        "dls_solve_ur5e": dls_solve,
         "pid_step": pid_step,
         "pid_inputs_and_step": pid_with_inputs,
         "budget_us": {"ik": 20.0, "pid": 5.0},

@@ -55,8 +55,10 @@ class DLSIK:
         return placement.translation.copy(), placement.rotation.copy()
 
     def _error(self, q: np.ndarray, p: np.ndarray, R: np.ndarray) -> Tuple[np.ndarray, float]:
-        pin.framesForwardKinematics(self._model, self._data, q)
-        placement = self._data.oMf[self._fid]
+        """e and max(|e_p|, |e_R|) at q; leaves the joint Jacobians of q in the data, so the
+        next step's Jacobian costs no second forward kinematics (getFrameJacobian)."""
+        pin.computeJointJacobians(self._model, self._data, q)
+        placement = pin.updateFramePlacement(self._model, self._data, self._fid)
         e = np.concatenate((p - placement.translation, pin.log3(R @ placement.rotation.T)))
         return e, max(math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]),
                       math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5]))
@@ -85,14 +87,15 @@ class DLSIK:
         e, res = self._error(q, p, R)
         damping = self.params.dls_damping ** 2
         eye = np.eye(6)
+        J = pin.getFrameJacobian(model, data, fid, LOCAL_WORLD_ALIGNED)  # of q, from _error
         for _ in range(self.params.dls_max_iterations):
             if res <= _CONVERGED:
                 break
-            J = pin.computeFrameJacobian(model, data, q, fid, LOCAL_WORLD_ALIGNED)
             q_new = np.clip(q + J.T @ np.linalg.solve(J @ J.T + damping * eye, e), self._lo, self._hi)
             e_new, res_new = self._error(q_new, p, R)
             if e_new @ e_new < e @ e:  # accepted: relax the damping back toward lambda
                 q, e, res = q_new, e_new, res_new
+                J = pin.getFrameJacobian(model, data, fid, LOCAL_WORLD_ALIGNED)
                 damping = max(0.25 * damping, self.params.dls_damping ** 2)
             else:  # rejected (a joint limit or the least-squares pose): damp harder
                 damping *= 16.0
