@@ -1,12 +1,12 @@
 # vuf-force: the two commands a newcomer needs are `make demo` and `make test`.
-# Both create .venv on a fresh machine, install the pinned dependencies and our four
+# Both create .venv on a fresh machine, install the pinned dependencies and our five
 # packages, set AMENT_PREFIX_PATH, and run.
 
 PYTHON ?= python3
 VENV ?= .venv
 VENV_ABS := $(abspath $(VENV))
 BIN := $(VENV_ABS)/bin
-PKGS := vuf_msgs_py vuf_arm_sim vuf_controller vuf_bringup
+PKGS := vuf_msgs_py vuf_description vuf_arm_sim vuf_controller vuf_bringup
 STAMP := $(VENV)/.vuf-installed
 PKG_FILES := $(foreach p,$(PKGS),ros_ws/src/$(p)/setup.py ros_ws/src/$(p)/package.xml)
 

@@ -54,6 +54,14 @@ def test_ros_and_core_backends_equal_with_a_real_sensor(tmp_path, ros_domain):
     assert a["ft_zeroings"][-1] == 1.0 and abs(a["ft_bias_fx"][-1] - 0.5) < 0.02, "zeroed at start-up"
 
 
+@pytest.mark.parametrize("name", scenarios.shipped())
+def test_ros_and_core_backends_equal_on_the_ur5e(name, tmp_path, ros_domain):
+    """The UR5e (damped-least-squares IK, its own PID defaults): both backends build the inner
+    loop from the same URDF text, and ik_pid gets it as its robot_description parameter."""
+    sc = scenarios.load(name, ["plant.arm=ur5e"], strategy="vuf_mraic", duration=SHORT)
+    _assert_backends_equal(sc, tmp_path, ros_domain)
+
+
 def _assert_backends_equal(sc, tmp_path, ros_domain) -> None:
     ros = GraphRun(sc, tmp_path / "ros", domain_id=ros_domain).run()
     assert ros.lost == {}, f"the orchestrator reports recorder losses {ros.lost}"

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from vuf_arm_sim.model import PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION, start_tool_position
-from vuf_controller import ik
+from vuf_description.model import PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION, start_tool_position
+from vuf_controller.robot_model import RobotModel, make_ik
+from vuf_description import ARM_NAMES, arm, urdf_text
 from vuf_controller.reference import ReferenceParams, commanded_pose, reference_pose
 
 
@@ -58,14 +59,17 @@ def test_returned_rotation_cannot_be_modified():
     assert TOOL_ROTATION[0, 0] == 1.0
 
 
-def test_whole_run_is_reachable_with_continuous_joints():
-    """25 s at 2 cm/s with the tool pressed 0..2 cm into the default plane."""
+@pytest.mark.parametrize("arm_name", ARM_NAMES)
+def test_whole_run_is_reachable_with_continuous_joints(arm_name):
+    """25 s at 2 cm/s with the tool pressed 0..2 cm into the default plane, on every arm from
+    its start seed (closed form on the Table 2 arm, damped least squares on the UR5e)."""
     params = ReferenceParams()
+    ik = make_ik(RobotModel(urdf_text(arm_name)))
     q_prev = None
     for k in range(0, 12501, 25):  # every 50 ms
         t = k * 0.002
         p, R = commanded_pose(t, 0.01 * (1.0 - math.cos(t)), params)  # smooth 0..2 cm
-        res = ik.solve(p, R, np.zeros(6) if q_prev is None else q_prev)
+        res = ik.solve(p, R, np.array(arm(arm_name).start.seed) if q_prev is None else q_prev)
         assert res.ok, (t, res.reason)
         if q_prev is not None:
             assert np.abs(np.array(res.q) - q_prev).max() < 0.01  # rad per 50 ms
@@ -109,8 +113,10 @@ def test_a_graph_left_running_stays_in_the_workspace():
     """An hour of the default reference is reachable by the IK at every point (the issue's
     'wrist centre 2.6 m from shoulder' after a hand-started graph ran on)."""
     from vuf_arm_sim.simulation import DEFAULT_INITIAL_POSITIONS
-    from vuf_controller.ik import solve
+    from vuf_controller.robot_model import RobotModel, make_ik
+    from vuf_description.urdf import urdf_text
 
+    solve = make_ik(RobotModel(urdf_text("kong_huang"))).solve
     q = DEFAULT_INITIAL_POSITIONS
     for t in np.linspace(0.0, 3600.0, 400):
         p, R, _ = reference_pose(float(t), ReferenceParams())

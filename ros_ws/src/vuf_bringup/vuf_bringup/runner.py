@@ -121,12 +121,13 @@ def arm_sim_report(bag_dir: Path) -> Dict[str, str]:
 
 
 def run_metrics(scenario: Scenario, backend: str, series: Dict[str, Any], wall_time_s: float) -> Dict[str, Any]:
-    from vuf_arm_sim.model import DEFAULT_ARM
+    from vuf_description.arms import arm
 
     computed = run_force_metrics(series, scenario.task.f_r)
-    computed.update(peak_metrics(series, np.array([link.velocity_limit for link in DEFAULT_ARM.links])))
+    computed.update(peak_metrics(series, arm(scenario.plant.arm).velocity_limits))
     return {"scenario": scenario.name, "strategy": scenario.controller.strategy, "backend": backend,
-            "surface": scenario.environment.surface, "f_r_N": scenario.task.f_r, "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
+            "arm": scenario.plant.arm, "surface": scenario.environment.surface, "f_r_N": scenario.task.f_r,
+            "dt": scenario.run.dt, "duration_s": scenario.run.duration, "wall_time_s": round(wall_time_s, 3),
             "real_time_factor": round(scenario.run.duration / wall_time_s, 3) if wall_time_s > 0 else None,
             **computed, "guard": guard_metrics(series, scenario.controller)}
 
