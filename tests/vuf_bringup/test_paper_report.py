@@ -54,3 +54,15 @@ def test_claims_without_metrics_fail_and_say_why():
     claims = check_claims(results)
     assert [c.text for c in claims] == list(CLAIMS) and not any(c.passed for c in claims)
     assert all("too short" in c.numbers and "plane/constant" in c.numbers for c in claims)
+
+
+def test_ablation_table_gives_the_range_of_d_after_contact():
+    """Before contact d is d0 (held while the sensor is zeroed) and then the contact search's;
+    the table is about what the adaptation does in contact."""
+    from vuf_bringup.paper import ablation_table
+
+    force = {"rms_error_N": 0.01, "overshoot_N": 0.0, "steady_state_error_N": 0.0}
+    run = {"metrics": {"force": force, "contact_time_s": 0.5},
+           "series": {"state_t": [0.0, 0.1, 0.4, 0.5, 1.0], "d": [40.0, 500.0, 500.0, 120.0, 60.0]}}
+    table = ablation_table({"plane/vuf_mraic": run})
+    assert "| VUF-MRAIC | 0.0100 / 0.000 / +0.0000; 60–120 | — | — |" in table

@@ -231,7 +231,9 @@ def ablation_table(results: Dict[str, Dict[str, Any]]) -> str:
                 cells.append("—")
                 continue
             f = r["metrics"]["force"]
-            d = r["series"].get("d")
+            d, t, t_c = r["series"].get("d"), r["series"].get("state_t"), r["metrics"].get("contact_time_s")
+            if d is not None and t is not None and t_c is not None:
+                d = [v for v, tv in zip(d, t) if tv >= t_c]
             span = f"{min(d):.0f}–{max(d):.0f}" if d is not None and len(d) else "n/a"
             cells.append(f"{_fmt(f['rms_error_N'], '{:.4f}')} / {_fmt(f['overshoot_N'], '{:.3f}')} / "
                          f"{_fmt(f['steady_state_error_N'])}; {span}")
