@@ -1,11 +1,13 @@
 """`vuf topic list|echo|hz` against a real talker process (tests/support/param_node.py)."""
 import os
+import re
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+
 import yaml
 
 from vuf_bringup.commands.topic import RateMeter, hz_text
@@ -46,8 +48,13 @@ def start_talker(launch, *ros_args: str):
 
 
 def documents(stdout: str) -> list:
-    """The YAML documents of `ros2 topic echo` output (each message ends with a '---' line)."""
+    """The YAML documents of `ros2 topic echo` output (each message ends with a '---' line).
+    An echo started before the graph has discovered the publisher first prints ros2cli's
+    'WARNING: topic [...] does not appear to be published yet' line (loaded machines), then waits."""
     assert stdout.endswith("---\n"), stdout
+    lines = stdout.splitlines(keepends=True)
+    if lines and re.fullmatch(r"WARNING: topic \[\S+\] does not appear to be published yet\n", lines[0]):
+        stdout = "".join(lines[1:])
     return [yaml.safe_load(doc) for doc in stdout.split("---\n")[:-1]]
 
 

@@ -123,6 +123,11 @@ def test_metric_expressions_resolve_against_the_runs_keys():
     for bad in ("nope", "sqrt(rms_error_N)", "abs(rms_error_N"):
         with pytest.raises(ValueError):
             parse_metric(bad, known)
+    # a last part in several blocks: the true force's block, else refused as ambiguous
+    both = known + ["force_measured.steady_state_error_N", "force_measured.rms_error_N"]
+    assert parse_metric("steady_state_error_N", both).key == "force.steady_state_error_N"
+    with pytest.raises(ValueError, match="ambiguous"):
+        parse_metric("rms_error_N2", both + ["y.rms_error_N2"])
 
 
 def test_map_axes_spacing_and_cells():

@@ -10,7 +10,7 @@ import pytest
 
 from vuf_controller.params import ControllerParams
 from vuf_controller.strategies import ControllerInputs, ControllerOutput, initial_state, step
-from vuf_msgs_py.state_layout import IMPEDANCE_STATE_LABELS
+from vuf_msgs_py.state_layout import FT_STATE_LABELS, IMPEDANCE_STATE_LABELS
 
 DT = 0.002
 REQUIRED = ("delta_x", "delta_xd", "d", "k", "delta_d", "delta_k", "alpha", "beta1", "beta2", "k_a",
@@ -35,7 +35,8 @@ def _run(params_at, n: int, state=None):
 def test_output_has_every_published_field():
     names = {f.name for f in fields(ControllerOutput)}
     assert set(REQUIRED) <= names
-    owned = set(IMPEDANCE_STATE_LABELS) - {"t", "strategy_id", "stale", "dropped"}   # the node adds these
+    # the node adds t, strategy_id, stale, dropped; ImpedanceStage's F/T part adds FT_STATE_LABELS
+    owned = set(IMPEDANCE_STATE_LABELS) - {"t", "strategy_id", "stale", "dropped"} - set(FT_STATE_LABELS)
     assert owned <= names, owned - names
     _, outputs = _run(lambda i: ControllerParams(), 50)
     values = outputs[-1].values()

@@ -16,15 +16,18 @@ from __future__ import annotations
 import math
 from typing import Dict, Mapping, Optional, Sequence, Tuple, Union
 
+#: F/T zeroing and tool gravity compensation (vuf_controller.ft_compensation), base axes:
+#: f = f_measured - ft_bias_fx - ft_weight_fx; what was removed from this sample's reading
+FT_STATE_LABELS: Tuple[str, ...] = (
+    "f_measured", *(f"ft_bias_{a}" for a in ("fx", "fy", "fz", "tx", "ty", "tz")),
+    *(f"ft_weight_{a}" for a in ("fx", "fy", "fz", "tx", "ty", "tz")), "ft_zeroing", "ft_zeroings",
+)
 IMPEDANCE_STATE_LABELS: Tuple[str, ...] = (
     "t",  # sim time (s) of the wrench sample this state answers: the array has no header
     "d", "k", "delta_d", "delta_k", "alpha", "beta1", "beta2", "k_a", "y_m", "e", "ec",
     "delta_x", "delta_xd", "f", "f_r", "f_dot", "u", "s", "k_sw", "strategy_id",
     "guard_violations", "guard_active", "input_ok", "stale", "fault", "dropped",
-    # F/T zeroing and tool gravity compensation (vuf_controller.ft_compensation), base axes:
-    # f = f_measured - ft_bias_fx - ft_weight_fx; what was removed from this sample's reading
-    "f_measured", *(f"ft_bias_{a}" for a in ("fx", "fy", "fz", "tx", "ty", "tz")),
-    *(f"ft_weight_{a}" for a in ("fx", "fy", "fz", "tx", "ty", "tz")), "ft_zeroing", "ft_zeroings",
+    *FT_STATE_LABELS,
 )
 STRATEGY_IDS: Dict[str, int] = {"constant": 0, "vuf_mraic": 1, "ftsmc": 2}
 

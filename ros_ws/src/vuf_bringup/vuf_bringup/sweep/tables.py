@@ -7,7 +7,8 @@ metrics key that clashes with a grid key is written `metrics.<key>`), then `erro
 order; sweep.md a table to read.
 
 A metric expression names a metrics key, flattened (`force.overshoot_N`) or by a unique last part
-(`overshoot_N`), optionally inside `abs(...)`: `abs(steady_state_error_N)`.
+(`overshoot_N`; where blocks share it, `force`'s), optionally inside `abs(...)`:
+`abs(steady_state_error_N)`.
 """
 from __future__ import annotations
 
@@ -23,6 +24,9 @@ from typing import Any, Dict, Iterable, List, Optional, Sequence
 MD_METRICS = ("force.steady_state_error_N", "force.rms_error_N", "force.overshoot_N", "force.settling_time_s",
               "force.peak_force_N", "force.samples_out_of_contact")
 TAIL = ("error", "worker", "wall_s")
+#: a last part that names keys in several blocks means this block's (metrics.json's `force`, on
+#: the true contact force; `force_measured` holds the same keys on the sensor's reading)
+PRIMARY_BLOCK = "force"
 
 
 def flatten(value: Any, prefix: str = "") -> Dict[str, Any]:
@@ -152,6 +156,8 @@ def parse_metric(text: str, known: Iterable[str]) -> Metric:
     if name in known:
         return Metric(name, absolute)
     tails = [k for k in known if k.endswith("." + name)]
+    if len(tails) > 1 and f"{PRIMARY_BLOCK}.{name}" in tails:
+        tails = [f"{PRIMARY_BLOCK}.{name}"]  # the true force's block before force_measured's
     if len(tails) == 1:
         return Metric(tails[0], absolute)
     if tails:
