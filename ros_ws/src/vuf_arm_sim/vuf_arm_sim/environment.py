@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Tuple
 
 import numpy as np
-from vuf_msgs_py.params import check_value, specs
+from vuf_msgs_py.params import validate_fields
 
 from vuf_description.model import START_Y
 
@@ -26,14 +26,6 @@ _TWO_PI = 2.0 * math.pi
 
 def _meta(lo: float, hi: float, unit: str, description: str) -> dict:
     return {"range": (lo, hi), "unit": unit, "description": description}
-
-
-def validate_fields(params: object) -> None:
-    """Raise ValueError naming the first field of a parameter dataclass outside its metadata."""
-    for spec in specs("", params):
-        reason = check_value(spec, getattr(params, spec.name))
-        if reason:
-            raise ValueError(f"{type(params).__name__}: {reason}")
 
 
 @dataclass(frozen=True)

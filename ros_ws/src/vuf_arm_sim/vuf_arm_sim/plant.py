@@ -31,13 +31,13 @@ from typing import Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
+from vuf_description.arms import ARM_NAMES, DEFAULT_ARM, DEFAULT_ARM_NAME
+from vuf_description.model import Arm
+from vuf_msgs_py.params import validate_fields
 
 from . import sensor as ft_sensor
 from .dynamics import LOCAL_WORLD_ALIGNED, ArmDynamics
-from .environment import (EnvironmentParams, contact_scalars, normal_force, stiffness, surface_x,
-                          validate_fields)
-from vuf_description.arms import ARM_NAMES, DEFAULT_ARM, DEFAULT_ARM_NAME
-from vuf_description.model import Arm
+from .environment import EnvironmentParams, contact_scalars, normal_force, stiffness, surface_x
 from .protective_stop import StopGuard, force_reason, speed_reason
 from .sensor import SensorInputs, SensorParams, SensorState
 

@@ -37,7 +37,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from .environment import validate_fields
+from vuf_msgs_py.params import validate_fields
 
 AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 _ZERO6 = (0.0,) * 6

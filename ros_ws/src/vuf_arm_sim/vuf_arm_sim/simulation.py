@@ -12,7 +12,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from .environment import validate_fields
+from vuf_msgs_py.params import validate_fields
 from . import protective_stop as stops
 from vuf_description.arms import arm as arm_by_name
 from vuf_description.model import JOINT_NAMES

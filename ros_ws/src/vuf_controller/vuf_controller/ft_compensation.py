@@ -67,7 +67,7 @@ class FtParams:
         self.validate()
 
     def validate(self) -> None:
-        from vuf_msgs_py.params import check_value, specs
+        from vuf_msgs_py.params import validate_fields
 
         for name in ("zero_on_start", "tool_pose"):
             if not isinstance(getattr(self, name), bool):
@@ -76,10 +76,7 @@ class FtParams:
             raise ValueError(f"FtParams: zero_samples = {self.zero_samples!r} must be an integer")
         if not isinstance(self.tool_com, (tuple, list)) or len(self.tool_com) != 3:
             raise ValueError(f"FtParams: tool_com = {self.tool_com!r}: expected 3 values (x, y, z)")
-        for spec in specs("", self):
-            reason = check_value(spec, getattr(self, spec.name))
-            if reason:
-                raise ValueError(f"FtParams: {reason}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,14 @@ def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
     return None
 
 
+def validate_fields(params: Any) -> None:
+    """Raise ValueError naming the first field of a parameter dataclass outside its metadata."""
+    for spec in specs("", params):
+        reason = check_value(spec, getattr(params, spec.name))
+        if reason:
+            raise ValueError(f"{type(params).__name__}: {reason}")
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(_fmt(v) for v in value) + "]"

@@ -33,18 +33,19 @@ def run(params, k_e: float, v_s: float, gap: float = 0.004, duration: float = 6.
     if not (k_e > 0.0 and gap > 0.0 and duration > 0.0 and dt > 0.0):
         raise ValueError(f"perfect_arm.run needs k_e, gap, duration, dt > 0 (got {k_e}, {gap}, {duration}, {dt})")
     state = strategies.initial_state(params)
-    f, peak, t_contact, lost = 0.0, 0.0, float("nan"), 0
+    f, peak, t_contact, lost = 0.0, 0.0, None, 0
     for i in range(int(round(duration / dt))):
-        t = i * dt
+        t = (i + 1) * dt  # the surface where the tool is after this step
         state, _ = strategies.step(state, strategies.ControllerInputs(f=f), params, dt)
-        penetration = state.delta_x - (gap + v_s * (t + dt))
+        penetration = state.delta_x - (gap + v_s * t)
         f = k_e * penetration if penetration > 0.0 else 0.0
-        if f > 0.0 and t_contact != t_contact:
-            t_contact = t + dt
-        if t_contact == t_contact:
+        if t_contact is None and f > 0.0:
+            t_contact = t
+        if t_contact is not None:
             peak = max(peak, f)
             lost += f <= 0.0
-    return PerfectArmRun(t_contact, peak, max(0.0, peak - params.f_r), lost, f)
+    return PerfectArmRun(float("nan") if t_contact is None else t_contact, peak, max(0.0, peak - params.f_r),
+                         lost, f)
 
 
 def main(argv: Sequence[str] = None) -> int:
