@@ -7,7 +7,9 @@ does not carry: its source and the choices we made (inertias, friction), and the
 the task. Those live here as numbers (numpy only, no rclpy, no Pinocchio) that `vuf_arm_sim`
 (plant, URDF generation) and `vuf_bringup` (start pose, limits for the metrics) import;
 `vuf_controller` imports only the task geometry (`model.TOOL_ROTATION`, start offsets), which
-belongs to the task, not to an arm.
+belongs to the task, not to an arm. `rbd` holds the compiled rigid-body kernels (numba through
+vuf_msgs_py.jit) both packages step with; `rbd_model.chain_from_model` reads their arrays from a
+Pinocchio model the caller built (Pinocchio is never imported here).
 
     from vuf_description import arm, urdf_text
     arm("ur5e").effort_limits, urdf_text("ur5e")
