@@ -25,6 +25,9 @@ static tool compliance of the proportional action along x is <= 0.33 mm/N over t
 Non-finite inputs never reach the torque: a bad q or qd holds the last torque, a bad q_des or
 qd_des holds the last good target with qd_des = 0 (hold with damping), a bad G holds the last
 good G; `PIDOutput.fault` says which.
+
+The law is the compiled kernel `law` (numba, `vuf_msgs_py.jit`); `step` only checks the input
+types and builds the state and output (the inner loop calls `law` from its own kernel).
 """
 from __future__ import annotations
 
@@ -33,6 +36,8 @@ from dataclasses import dataclass, field, fields
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
+
+from vuf_msgs_py.jit import kernel
 
 N_JOINTS = 6
 OMEGA = 60.0  # rad/s, nominal closed-loop bandwidth of every joint
@@ -91,10 +96,10 @@ class PIDParams:
                 raise ValueError(f"PIDParams.{f.name}={getattr(self, f.name)!r}: expected "
                                  f"{N_JOINTS} finite values in [{lo}, {hi}] {f.metadata['unit']}")
             object.__setattr__(self, f.name, values)
-        # per joint (kp, ki, kd, integral bound in rad*s, effort limit) for the hot loop
-        rows = tuple((p, i, d, (lim / i if i > 0.0 else 0.0), e) for p, i, d, lim, e in zip(
-            self.kp, self.ki, self.kd, self.integral_limit, self.effort_limit))
-        object.__setattr__(self, "rows", rows)
+        # per joint (kp, ki, kd, integral bound in rad*s, effort limit): the kernel's array
+        rows = [(p, i, d, (lim / i if i > 0.0 else 0.0), e) for p, i, d, lim, e in zip(
+            self.kp, self.ki, self.kd, self.integral_limit, self.effort_limit)]
+        object.__setattr__(self, "rows", np.array(rows))
 
 
 @dataclass(slots=True)
@@ -135,37 +140,40 @@ class PIDOutput:
 _NOT_SAT = (False,) * N_JOINTS
 
 
-def _vec(x) -> Optional[list]:
-    """x as a list of N_JOINTS finite floats, or None."""
+_ND, _F64 = np.ndarray, np.dtype(np.float64)
+_SAT = tuple(tuple(bool(mask >> j & 1) for j in range(N_JOINTS)) for mask in range(1 << N_JOINTS))
+
+
+def _vec(x) -> Optional[np.ndarray]:
+    """x as N_JOINTS finite float64 values, or None."""
     try:
-        v = [float(e) for e in x]
+        v = np.array(x, dtype=float)
     except (TypeError, ValueError):
         return None
-    return v if len(v) == N_JOINTS and all(math.isfinite(e) for e in v) else None
+    return v if v.shape == (N_JOINTS,) and np.all(np.isfinite(v)) else None
+
+
+def _integral(state: PIDState) -> np.ndarray:
+    integral = np.array(state.integral, dtype=float)
+    if integral.shape != (N_JOINTS,):
+        raise ValueError(f"PIDState.integral={state.integral!r}: expected {N_JOINTS} values")
+    return integral
 
 
 def step(state: PIDState, inputs: PIDInputs, params: PIDParams, dt: float
          ) -> Tuple[PIDState, PIDOutput]:
     """One control period: torques for `inputs`, integral advanced by dt (s)."""
     q, qd, q_des, qd_des, tau_g = inputs.q, inputs.qd, inputs.q_des, inputs.qd_des, inputs.tau_g
-    if type(q) is np.ndarray:
-        q = q.tolist()
-    if type(qd) is np.ndarray:
-        qd = qd.tolist()
-    if type(q_des) is np.ndarray:
-        q_des = q_des.tolist()
-    if type(qd_des) is np.ndarray:
-        qd_des = qd_des.tolist()
-    if type(tau_g) is np.ndarray:
-        tau_g = tau_g.tolist()
-    try:  # the usual case: every value finite (one sum), dt > 0, every length 6 (strict zip)
-        if math.isfinite(sum(q) + sum(qd) + sum(q_des) + sum(qd_des) + sum(tau_g) + dt) \
-                and dt > 0.0:
-            tau, sat, integral = _pid(q, qd, q_des, qd_des, tau_g, state.integral, params.rows,
-                                      dt)
-            return PIDState(integral, tuple(q_des), tuple(tau_g), tau), PIDOutput(tau, sat, "")
-    except (TypeError, ValueError):
-        pass
+    # the usual case: float64 vectors and dt > 0; the kernel checks lengths and finiteness
+    if type(q) is _ND and type(qd) is _ND and type(q_des) is _ND and type(qd_des) is _ND \
+            and type(tau_g) is _ND and q.dtype is _F64 and qd.dtype is _F64 \
+            and q_des.dtype is _F64 and qd_des.dtype is _F64 and tau_g.dtype is _F64 \
+            and q.ndim == 1 and qd.ndim == 1 and q_des.ndim == 1 and qd_des.ndim == 1 \
+            and tau_g.ndim == 1 and type(dt) is float and dt > 0.0:
+        mask, tau, integral, q_des, tau_g = law(q, qd, q_des, qd_des, tau_g, _integral(state),
+                                                params.rows, dt)
+        if mask >= 0:
+            return PIDState(integral, q_des, tau_g, tau), PIDOutput(tau, _SAT[mask], "")
     return _step_checked(state, inputs, params, dt)
 
 
@@ -179,40 +187,68 @@ def _step_checked(state: PIDState, inputs: PIDInputs, params: PIDParams, dt
     faults = []
     q_des, qd_des = _vec(inputs.q_des), _vec(inputs.qd_des)
     if q_des is None or qd_des is None:
-        q_des = list(state.q_des) if state.q_des is not None else q
-        qd_des = [0.0] * N_JOINTS
+        q_des = np.array(state.q_des, dtype=float) if state.q_des is not None else q
+        qd_des = np.zeros(N_JOINTS)
         faults.append("non-finite or malformed q_des/qd_des: holding the last good target")
     tau_g = _vec(inputs.tau_g)
     if tau_g is None:
-        tau_g = state.tau_g
+        tau_g = np.array(state.tau_g, dtype=float)
         faults.append("non-finite or malformed tau_g: holding the last good gravity torque")
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
         faults.append(f"dt={dt!r} is not a positive number: integral frozen")
         dt = 0.0
-    tau, sat, integral = _pid(q, qd, q_des, qd_des, tau_g, state.integral, params.rows, dt)
-    return PIDState(integral, tuple(q_des), tuple(tau_g), tau), PIDOutput(tau, sat,
-                                                                          "; ".join(faults))
+    mask, tau, integral, q_des, tau_g = law(q, qd, q_des, qd_des, tau_g, _integral(state),
+                                            params.rows, float(dt), False)
+    if mask < 0:  # held values of the wrong length
+        raise ValueError(f"PIDState holds malformed values: {state!r}")
+    return PIDState(integral, q_des, tau_g, tau), PIDOutput(tau, _SAT[mask], "; ".join(faults))
 
 
-def _pid(q, qd, q_des, qd_des, tau_g, integral, rows, dt: float):
-    """Per-joint law with conditional integration and clamped output (rows: PIDParams.rows)."""
-    tau, sat, new_int = [], [], []
-    for qi, qdi, qsi, qdsi, gi, acc0, (kp, ki, kd, bound, lim) in zip(
-            q, qd, q_des, qd_des, tau_g, integral, rows, strict=True):
-        e = qsi - qi
+@kernel
+def good6(x, check):
+    """x has N_JOINTS entries, all finite (when `check`)."""
+    if x.shape[0] != 6:
+        return False
+    if check:
+        for v in x:
+            if not math.isfinite(v):
+                return False
+    return True
+
+
+@kernel
+def law(q, qd, q_des, qd_des, tau_g, integral, rows, dt, check=True):
+    """The law of the module docstring per joint, with conditional integration and the output
+    clamped (rows: PIDParams.rows). Returns (saturation bit mask, tau, new integral, q_des,
+    tau_g) as tuples; mask -1 when a vector is not 6 long or, with `check`, an input is not
+    finite (values held from the state are not checked: a corrupted state shows as a
+    non-finite torque, which the inner loop handles)."""
+    nan = (math.nan, math.nan, math.nan, math.nan, math.nan, math.nan)
+    if not (good6(q, check) and good6(qd, check) and good6(q_des, check)
+            and good6(qd_des, check) and good6(tau_g, check) and good6(integral, False)
+            and (not check or math.isfinite(dt) and dt >= 0.0)):
+        return -1, nan, nan, nan, nan
+    tau, acc_out = np.empty(6), np.empty(6)
+    mask = 0
+    for j in range(6):
+        kp, ki, kd, bound, lim = rows[j, 0], rows[j, 1], rows[j, 2], rows[j, 3], rows[j, 4]
+        e = q_des[j] - q[j]
+        acc0 = integral[j]
         acc = acc0 + e * dt
         acc = bound if acc > bound else (-bound if acc < -bound else acc)
-        u = gi + kp * e + ki * acc + kd * (qdsi - qdi)
+        u = tau_g[j] + kp * e + ki * acc + kd * (qd_des[j] - qd[j])
         if u > lim or u < -lim:
             if (u > 0.0) == (e > 0.0):  # integrating would push further into the limit
                 acc = acc0
             u = lim if u > 0.0 else -lim
-            sat.append(True)
-        else:
-            sat.append(False)
-        tau.append(u)
-        new_int.append(acc)
-    return tuple(tau), tuple(sat), tuple(new_int)
+            mask |= 1 << j
+        tau[j], acc_out[j] = u, acc
+    return (mask, _tuple6(tau), _tuple6(acc_out), _tuple6(q_des), _tuple6(tau_g))
+
+
+@kernel
+def _tuple6(x):
+    return (x[0], x[1], x[2], x[3], x[4], x[5])
 
 
 def static_compliance(jacobian: np.ndarray, params: PIDParams = PIDParams()) -> np.ndarray:

@@ -1,15 +1,16 @@
-"""The controller's arm: a Pinocchio model built from a URDF string, nothing else (DESIGN §4, §6).
+"""The controller's arm: a model built from a URDF string, nothing else (DESIGN §4, §6).
 
 ik_pid gets the URDF from its ``robot_description`` parameter or the latched
-/robot_description topic; the core backend passes the same string. From it come the joint
-names and limits, the gravity feed-forward G(q) (`gravity`, Pinocchio's RNEA with q̇ = q̈ = 0),
-the tool pose and Jacobian, any frame's pose (`frame_pose`: e.g. the F/T sensor or tool frame
-for tool-weight compensation), and the IK: `make_ik` chooses the closed-form solver of
-`ik.ArmIK` when the geometry is the spherical-wrist 6R it was written for (`spherical_wrist`
-detects it from the joint placements and axes, not from a name) and damped least squares on
-Pinocchio's Jacobians (`ik_dls.DLSIK`) otherwise.
+/robot_description topic; the core backend passes the same string. Pinocchio parses it (and
+`spherical_wrist` reads the joint placements and axes from its model); the numbers then run on
+the compiled rigid-body kernels of `vuf_description.rbd` (`chain`, `tool_frame_array`):
+the gravity feed-forward G(q) (`gravity`), the tool pose and Jacobian, any frame's pose
+(`frame_pose`: e.g. the F/T sensor or tool frame for tool-weight compensation), and the IK:
+`make_ik` chooses the closed-form solver of `ik.ArmIK` when the geometry is the spherical-wrist
+6R it was written for (detected from the joint placements and axes, not from a name) and damped
+least squares (`ik_dls.DLSIK`) otherwise.
 
-One `pin.Data` is reused by every call: a `RobotModel` is not thread-safe (one per node).
+`model` and `data` (Pinocchio) stay available to callers that want the reference dynamics.
 """
 from __future__ import annotations
 
@@ -17,6 +18,9 @@ from typing import Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
+
+from vuf_description import rbd
+from vuf_description.rbd_model import chain_from_model
 
 from .ik import ArmIK, IKParams, WristGeometry
 from .ik_dls import DLSIK
@@ -55,36 +59,46 @@ class RobotModel:
         self.effort_limits = model.effortLimit.copy()
         self.velocity_limits = model.velocityLimit.copy()
         self.wrist, self.wrist_reason = spherical_wrist(self)
+        self.rbd = chain_from_model(model)  # the arrays of the compiled kernels
+        self.chain, self.gravity_vector = self.rbd.joints, self.rbd.gravity
+        self.tool_frame_array = self.rbd.frame(tool_frame)
 
     def _q(self, q) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
+        q = np.ascontiguousarray(q, dtype=float)
         if q.shape != (N_JOINTS,):
             raise ValueError(f"q must have shape ({N_JOINTS},), got {q.shape}")
         return q
 
     def gravity(self, q) -> np.ndarray:
         """Generalised gravity G(q) (N*m): the torque that holds the arm still at q."""
-        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
+        G = np.empty(N_JOINTS)
+        rbd.generalized_gravity(self.chain, self.gravity_vector, self._q(q), G)
+        return G
 
     def frame_pose(self, q, frame: str) -> Tuple[np.ndarray, np.ndarray]:
         """Position (3,) and rotation (3, 3) of the URDF frame (link or joint) `frame` in the base."""
         if not self.model.existFrame(frame):
             raise ValueError(f"robot_description has no frame {frame!r}")
-        fid = self.model.getFrameId(frame)
-        pin.framesForwardKinematics(self.model, self.data, self._q(q))
-        placement = self.data.oMf[fid]
-        return placement.translation.copy(), placement.rotation.copy()
+        q = self._q(q)
+        if frame not in self.rbd.frames:  # fixed to the base: q does not move it
+            placement = self.model.frames[self.model.getFrameId(frame)].placement
+            return placement.translation.copy(), placement.rotation.copy()
+        return self._placement(q, self.rbd.frames[frame])
+
+    def _placement(self, q: np.ndarray, frame: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        R, p = np.empty((3, 3)), np.empty(3)
+        rbd.frame_placement(self.chain, frame, q, R, p)
+        return p, R
 
     def tool_pose(self, q) -> Tuple[np.ndarray, np.ndarray]:
         """Tool frame (position, rotation) in the base frame."""
-        pin.framesForwardKinematics(self.model, self.data, self._q(q))
-        placement = self.data.oMf[self.tool_frame_id]
-        return placement.translation.copy(), placement.rotation.copy()
+        return self._placement(self._q(q), self.tool_frame_array)
 
     def tool_jacobian(self, q) -> np.ndarray:
         """Tool Jacobian (6, 6), LOCAL_WORLD_ALIGNED: rows vx, vy, vz, ωx, ωy, ωz in base axes."""
-        return pin.computeFrameJacobian(self.model, self.data, self._q(q), self.tool_frame_id,
-                                        LOCAL_WORLD_ALIGNED).copy()
+        J = np.empty((6, N_JOINTS))
+        rbd.frame_jacobian(self.chain, self.tool_frame_array, self._q(q), J)
+        return J
 
 
 def _local_axis(robot: RobotModel, joint_id: int) -> np.ndarray:
@@ -135,5 +149,5 @@ def make_ik(robot: RobotModel, params: IKParams = IKParams()):
     """The IK for `robot`: closed form for the spherical-wrist family, else damped least squares.
     Both have solve(p, R, q_current) -> ik.IKResult and fk(q) -> (p, R)."""
     if robot.wrist is not None:
-        return ArmIK(robot.wrist, params)
+        return ArmIK(robot, params)
     return DLSIK(robot, params)
