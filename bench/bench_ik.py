@@ -1,9 +1,12 @@
-"""Benchmark of the inner loop's own work: one IK call and one joint-PID step.
+"""Benchmark of the inner loop's own work: one IK call, one joint-PID step, one inner-loop step.
 
 IK: `SOLVER.solve(p, R, q_current)` (closed form, joint ranges, nearest-solution selection and the
 FK residual check) on the commanded poses of the default 25 s run, q_current = the previous
-solution, as the ik_pid node calls it. PID: `pid.step` with numpy inputs as the node has
-them. Budget (DESIGN §10, issue): IK <= 20 us, PID <= 5 us of a <= 100 us closed-loop step.
+solution; the same for the UR5e's damped least squares. PID: `pid.step` with numpy inputs.
+Inner loop: `InnerLoop.step` (reference, IK, qd_des, G(q), PID: one compiled call) with q, qd
+as tuples, as ik_pid and the core backend read them from the JointState, each arm on its own
+path. Budget (DESIGN §10, issue 14): IK <= 5 us, PID <= 5 us. The kernels are compiled (or
+loaded from numba's cache) before timing.
 
 Prints one JSON line: medians (and 90th percentiles) over batches of the mean per-call time.
 
@@ -20,9 +23,11 @@ import time
 import numpy as np
 
 from vuf_controller import pid
+from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.robot_model import RobotModel, make_ik
 from vuf_description.urdf import urdf_text
 from vuf_controller.reference import ReferenceParams, commanded_pose
+from vuf_description import arm
 
 SOLVER = make_ik(RobotModel(urdf_text("kong_huang")))  # the closed form
 DLS = make_ik(RobotModel(urdf_text("ur5e")))  # damped least squares (the UR5e's offset wrist)
@@ -63,6 +68,22 @@ def _task_path(n: int):
     return out
 
 
+def _inner_loop_path(name: str, path):
+    """(loop, [(state, inputs, params, dt)]) along `path`, q and qd those of the step before."""
+    loop, params, state = InnerLoop.from_urdf(urdf_text(name)), InnerLoopParams(ReferenceParams()), InnerLoopState()
+    q, out = None, []
+    for k, (p, _R, _q) in enumerate(path):
+        t = 25.0 * k / len(path)
+        q_meas = q if q is not None else tuple(SOLVER.solve(p, _R, np.zeros(6)).q) if name == "kong_huang" \
+            else tuple(DLS.solve(p, _R, np.array(arm(name).start.seed)).q)
+        inputs = InnerLoopInputs(t, tuple(v + 1e-5 for v in q_meas), (0.01,) * 6, 0.01 * (1.0 - math.cos(t)))
+        out.append((state, inputs, params, 0.002))
+        state, o = loop.step(state, inputs, params, 0.002)
+        assert o.ik_ok, o.ik_reason
+        q = o.q_des
+    return loop, out
+
+
 def main() -> None:
     path = _task_path(2000)
     solver = SOLVER
@@ -70,8 +91,6 @@ def main() -> None:
     ik_all = _per_call_us(solver.solve_all, [(p, R) for p, R, _ in path])
     fk = _per_call_us(solver.fk, [(q,) for _, _, q in path])
     # the UR5e on the same path, each call seeded with the previous target (as in ik_pid)
-    from vuf_description import arm
-
     q_prev, dls_path = np.array(arm("ur5e").start.seed), []
     for p, R, _q in path:
         q_prev = np.array(DLS.solve(p, R, q_prev).q)
@@ -90,6 +109,11 @@ def main() -> None:
     pid_with_inputs = _per_call_us(
         lambda s: pid.step(state, pid.PIDInputs(*s), params, 0.002), [(s,) for s in samples])
 
+    inner = {}
+    for name in ("kong_huang", "ur5e"):
+        loop, steps = _inner_loop_path(name, path)
+        inner[name] = _per_call_us(loop.step, steps)
+
     print(json.dumps({
         "bench": "bench_ik",
         "ik_solve": ik_solve,
@@ -98,7 +122,8 @@ def main() -> None:
         "dls_solve_ur5e": dls_solve,
         "pid_step": pid_step,
         "pid_inputs_and_step": pid_with_inputs,
-        "budget_us": {"ik": 20.0, "pid": 5.0},
+        "inner_loop_step": inner,
+        "budget_us": {"ik": 5.0, "pid": 5.0},
         "calls_per_figure": BATCH * BATCHES,
         "python": platform.python_version(),
         "numpy": np.__version__,

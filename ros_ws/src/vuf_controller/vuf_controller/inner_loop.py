@@ -17,20 +17,31 @@ ik_pid node and the core backend build it the same way from the same text.
 with damping (PID to that target with qd_des = 0); the next `step` after a hold starts with
 qd_des = 0, so resuming does not kick. Nothing non-finite leaves either: a non-finite PID
 result (a corrupted state) restarts the PID and commands the clamped gravity torque.
+
+Items 2-4 are one compiled call (`inner_kernel.step`); this module converts the state to and
+from its arrays and says in words what the kernel's flags report.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import inner_kernel as K
 from . import pid
 from .pid import N_JOINTS
 from .ik import IKParams
 from .reference import ReferenceParams, reference_pose
 from .robot_model import TOOL_FRAME, RobotModel, make_ik
+
+_ND, _F64 = np.ndarray, np.dtype(np.float64)
+_ZEROS = (0.0,) * N_JOINTS
+_NONE = np.zeros(0)  # stands for a malformed vector: the kernels see a wrong length
+_SAT = pid._SAT
+_FAULTS = ((K.BAD_QDES, "non-finite or malformed q_des/qd_des: holding the last good target"),
+           (K.BAD_TAU_G, "non-finite or malformed tau_g: holding the last good gravity torque"))
 
 
 @dataclass(frozen=True)
@@ -71,8 +82,57 @@ class InnerLoopOutput:
     hold: str = ""  # why the joints are held ("" = tracking)
 
 
+_new = object.__new__
+_STATE_FIELDS = tuple(f.name for f in fields(InnerLoopState))
+_OUTPUT_FIELDS = tuple(f.name for f in fields(InnerLoopOutput))
+
+
+def _frozen(cls, names, values):
+    """cls(*values) for a frozen dataclass without its __init__ (one object.__setattr__ per
+    field, ~2 µs for InnerLoopOutput on the 2-core VM: a large part of the compiled step)."""
+    obj = _new(cls)
+    obj.__dict__.update(zip(names, values))
+    return obj
+
+
+def _joints(x) -> np.ndarray:
+    """q as a 1-D float64 array; a TypeError or ValueError when it holds no numbers."""
+    if type(x) is _ND and x.dtype is _F64 and x.ndim == 1:
+        return x
+    v = np.array(x, dtype=float)
+    return v if v.ndim == 1 else np.array([float(e) for e in x])  # the error of the bad entry
+
+
+def _vector(x) -> np.ndarray:
+    """x as a 1-D float64 array; an empty one when it is no vector of numbers."""
+    if type(x) is _ND and x.dtype is _F64 and x.ndim == 1:
+        return x
+    try:
+        v = np.array(x, dtype=float)
+    except (TypeError, ValueError):
+        return _NONE
+    return v if v.ndim == 1 else _NONE
+
+
+def _state_array(state: InnerLoopState, holding: bool) -> np.ndarray:
+    """The kernels' `state` vector (inner_kernel.S_* slots): the one `step` left on the state it
+    returned (a plain attribute, not a field: `dataclasses.replace` and == ignore it), else
+    built from the fields (~3 µs on the 2-core VM)."""
+    cached = state.__dict__.get("_vector")
+    if cached is not None and cached[1] is state.pid:
+        return cached[0]
+    p = state.pid
+    values = (*p.integral, *(p.q_des if p.q_des is not None else _ZEROS), p.q_des is not None,
+              *p.tau_g, *p.tau, *(state.q_des if state.q_des is not None else _ZEROS),
+              state.q_des is not None, holding)
+    array = np.array(values, dtype=float)
+    if array.shape != (K.N_STATE,):
+        raise ValueError(f"malformed InnerLoopState (every vector has {N_JOINTS} values): {state!r}")
+    return array
+
+
 class InnerLoop:
-    """Holds the model-dependent solvers (IK, Pinocchio data); the state lives outside."""
+    """Holds the model-dependent solvers and their packed arrays; the state lives outside."""
 
     def __init__(self, robot: RobotModel) -> None:
         self.robot = robot
@@ -80,6 +140,9 @@ class InnerLoop:
         self._ik = None
         self._pid_given: Optional[pid.PIDParams] = None
         self._pid_used: Optional[pid.PIDParams] = None
+        self._packed_for = (None, None)
+        self._loop = self._work = None
+        self._rotation = (None, None)  # (R given, R the kernel gets)
 
     @classmethod
     def from_urdf(cls, urdf_text: str, tool_frame: str = TOOL_FRAME) -> "InnerLoop":
@@ -101,65 +164,80 @@ class InnerLoop:
             self._pid_given, self._pid_used = params, used
         return self._pid_used
 
+    def _arrays(self, params: InnerLoopParams):
+        """(loop, work) of inner_kernel for these IK and PID params (packed when they change)."""
+        if self._packed_for[0] is not params.ik or self._packed_for[1] is not params.pid:
+            ik = self._solver(params.ik)
+            self._loop = K.pack(self.robot, ik, self._pid_params(params.pid))
+            self._work = K.work_for(ik)
+            self._packed_for = (params.ik, params.pid)
+        return self._loop, self._work
+
+    def _writable(self, R: np.ndarray) -> np.ndarray:
+        """R, or for a read-only R (the reference's constant rotation) one writable copy of it,
+        made once: the dispatcher types a read-only array ~1 µs slower on the 2-core VM."""
+        if R is not self._rotation[0]:
+            self._rotation = (R, R if R.flags.writeable else np.array(R))
+        return self._rotation[1]
+
     def step(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams,
              dt: float) -> Tuple[InnerLoopState, InnerLoopOutput]:
-        q = [float(v) for v in inputs.q]
-        if len(q) != N_JOINTS or not math.isfinite(inputs.t):
+        q, t = _joints(inputs.q), inputs.t
+        if len(q) != N_JOINTS or not math.isfinite(t):
             return self.hold(state, inputs, params, dt, f"malformed input (t = {inputs.t!r}, {len(q)} joints)")
-        p_ref, R, _v = reference_pose(inputs.t, params.reference)
+        p_ref, R, _v = reference_pose(t, params.reference)
         delta_x = inputs.delta_x if math.isfinite(inputs.delta_x) else 0.0
         p_cmd = p_ref.copy()
         p_cmd[0] += delta_x
-        seed = state.q_des if state.q_des is not None else q
-        ik = self._solver(params.ik)
-        result = ik.solve(p_cmd, R, seed)
-        failures, clamped, reason = state.ik_failures, state.ik_clamped, result.reason
-        if not result.ok and result.nearest is not None:
-            p_cmd = np.array(result.nearest, dtype=float)
-            result = ik.solve(p_cmd, R, seed)
-            clamped += 1
-            reason = f"target clamped to the nearest reachable point: {reason}"
-        if result.ok:
-            q_des = tuple(result.q)
-        else:
-            failures += 1
-            q_des = state.q_des if state.q_des is not None else tuple(q)
-        if state.q_des is None or state.q_hold is not None or not math.isfinite(dt) or dt <= 0.0:
-            qd_des = (0.0,) * len(q_des)
-        else:
-            qd_des = tuple((a - b) / dt for a, b in zip(q_des, state.q_des))
-        pid_state, tau, saturated, fault = self._pid(state.pid, q, inputs.qd, q_des, qd_des, params, dt)
-        new = InnerLoopState(pid_state, q_des, failures, clamped)
-        return new, InnerLoopOutput(tau, p_ref, R, p_cmd, q_des, result.ok, reason, saturated, fault)
+        loop, work = self._arrays(params)
+        flags, mask, tau, q_des, integral, pid_q_des, tau_g, vector = K.step(
+            loop, work, _state_array(state, state.q_hold is not None), q, _vector(inputs.qd), p_cmd,
+            self._writable(R), float(dt))
+        reason = ""
+        if flags & K.IK_FIRST_FAILED:  # the words for it: the same IK call again, on its own
+            p_first = p_ref.copy()
+            p_first[0] += delta_x
+            reason = self._ik.solve(p_first, R, state.q_des if state.q_des is not None else q).reason
+            if flags & K.IK_CLAMPED:
+                reason = f"target clamped to the nearest reachable point: {reason}"
+        ok = bool(flags & K.IK_OK)
+        pid_state, fault = self._pid_result(state, flags, tau, integral, pid_q_des, tau_g, dt)
+        new = _frozen(InnerLoopState, _STATE_FIELDS, (pid_state, q_des, state.ik_failures + (not ok),
+                                                      state.ik_clamped + bool(flags & K.IK_CLAMPED), None))
+        new.__dict__["_vector"] = (vector, pid_state)
+        return new, _frozen(InnerLoopOutput, _OUTPUT_FIELDS,
+                            (tau, p_ref, R, p_cmd, q_des, ok, reason, _SAT[mask], fault, ""))
 
     def hold(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams, dt: float,
              why: str) -> Tuple[InnerLoopState, InnerLoopOutput]:
         """Hold the joints with damping: PID to the held target (the last IK target, else q) with
         qd_des = 0; inputs.delta_x is not used. `why` is reported in the output."""
-        q = [float(v) for v in inputs.q]
+        q = _joints(inputs.q)
         p_ref, R, _v = reference_pose(inputs.t, params.reference) if math.isfinite(inputs.t) else \
             reference_pose(0.0, params.reference)
-        target = state.q_hold or state.q_des or (tuple(q) if len(q) == N_JOINTS else (0.0,) * N_JOINTS)
-        pid_state, tau, saturated, fault = self._pid(state.pid, q, inputs.qd, target, (0.0,) * len(target),
-                                                     params, dt)
+        target = state.q_hold or state.q_des or (tuple(q.tolist()) if len(q) == N_JOINTS else _ZEROS)
+        loop, work = self._arrays(params)
+        flags, mask, tau, integral, pid_q_des, tau_g = K.joint_torque(
+            loop, work, _state_array(state, state.q_hold is not None), q, _vector(inputs.qd),
+            _vector(target), np.zeros(N_JOINTS), float(dt))
+        pid_state, fault = self._pid_result(state, flags, tau, integral, pid_q_des, tau_g, dt)
         new = InnerLoopState(pid_state, state.q_des, state.ik_failures, state.ik_clamped, tuple(target))
-        return new, InnerLoopOutput(tau, p_ref, R, p_ref.copy(), tuple(target), False, "", saturated, fault,
+        return new, InnerLoopOutput(tau, p_ref, R, p_ref.copy(), tuple(target), False, "", _SAT[mask], fault,
                                     why or "holding")
 
-    def _pid(self, pid_state: pid.PIDState, q, qd, q_des, qd_des, params: InnerLoopParams, dt: float):
-        """Joint PID with gravity feed-forward; a non-finite (or, held from a corrupted state,
-        out-of-limit) torque restarts the PID at the clamped G(q)."""
-        pid_params = self._pid_params(params.pid)
-        tau_g = self.robot.gravity(np.asarray(q)) if len(q) == N_JOINTS and all(math.isfinite(v) for v in q) \
-            else None
-        new, out = pid.step(pid_state, pid.PIDInputs(q, qd, q_des, qd_des,
-                                                     tau_g if tau_g is not None else [math.nan] * 6),
-                            pid_params, dt)
-        tau = tuple(out.tau)
-        limits = pid_params.effort_limit
-        # The PID clamps what it computes; a torque it holds (out.fault) comes from the state.
-        if math.isfinite(sum(tau)) and (not out.fault or all(abs(v) <= lim for v, lim in zip(tau, limits))):
-            return new, tau, tuple(out.saturated), out.fault
-        g = tau_g.tolist() if tau_g is not None else [0.0] * len(limits)
-        tau = tuple(min(max(v, -lim), lim) if math.isfinite(v) else 0.0 for v, lim in zip(g, limits))
-        return pid.PIDState(tau=tau), tau, (False,) * N_JOINTS, "bad PID torque: PID restarted at G(q)"
+    @staticmethod
+    def _pid_result(state: InnerLoopState, flags: int, tau, integral, pid_q_des, tau_g, dt
+                    ) -> Tuple[pid.PIDState, str]:
+        """The new PIDState and the fault text of `inner_kernel.joint_torque`'s flags (the
+        words of `pid.step`)."""
+        if flags & K.RESTARTED:
+            return pid.PIDState(tau=tau), "bad PID torque: PID restarted at G(q)"
+        if flags & K.BAD_Q:
+            return state.pid, "non-finite or malformed q/qd: holding the last torque"
+        new = pid.PIDState(integral, pid_q_des, tau_g, tau)
+        if not flags & (K.BAD_QDES | K.BAD_TAU_G | K.BAD_DT):
+            return new, ""
+        faults = [text for bit, text in _FAULTS if flags & bit]
+        if flags & K.BAD_DT:
+            faults.append(f"dt={dt!r} is not a positive number: integral frozen")
+        return new, "; ".join(faults)
