@@ -143,6 +143,7 @@ class InnerLoop:
         self._packed_for = (None, None)
         self._loop = self._work = None
         self._rotation = (None, None)  # (R given, R the kernel gets)
+        self.warm_up()
 
     @classmethod
     def from_urdf(cls, urdf_text: str, tool_frame: str = TOOL_FRAME) -> "InnerLoop":
@@ -173,6 +174,16 @@ class InnerLoop:
             self._packed_for = (params.ik, params.pid)
         return self._loop, self._work
 
+    def warm_up(self) -> None:
+        """Run `step` (IK ok, IK clamped) and `hold` once on throw-away states, so that numba
+        loads their kernels from its cache now (~1.5 s on the 2-core VM in a fresh process;
+        it compiles them on the first run after install) and not in the first control period
+        of a node in lockstep."""
+        params, zeros = InnerLoopParams(), (0.0,) * N_JOINTS
+        state, _ = self.step(InnerLoopState(), InnerLoopInputs(0.0, zeros, zeros, 0.0), params, 0.002)
+        state, _ = self.step(state, InnerLoopInputs(0.002, zeros, zeros, 10.0), params, 0.002)
+        self.hold(state, InnerLoopInputs(0.004, zeros, zeros, 0.0), params, 0.002, "warm-up")
+
     def _writable(self, R: np.ndarray) -> np.ndarray:
         """R, or for a read-only R (the reference's constant rotation) one writable copy of it,
         made once: the dispatcher types a read-only array ~1 µs slower on the 2-core VM."""
@@ -197,7 +208,7 @@ class InnerLoop:
         if flags & K.IK_FIRST_FAILED:  # the words for it: the same IK call again, on its own
             p_first = p_ref.copy()
             p_first[0] += delta_x
-            reason = self._ik.solve(p_first, R, state.q_des if state.q_des is not None else q).reason
+            reason = self._ik.solve(p_first, self._writable(R), state.q_des if state.q_des is not None else q).reason
             if flags & K.IK_CLAMPED:
                 reason = f"target clamped to the nearest reachable point: {reason}"
         ok = bool(flags & K.IK_OK)
