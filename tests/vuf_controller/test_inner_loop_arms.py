@@ -3,7 +3,11 @@ damped-least-squares IK against Pinocchio's FK of the simulator's own model, gra
 feed-forward against the plant's, and free-space tracking on the simulated plant."""
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -110,3 +114,36 @@ def test_free_space_tracking_within_1_mm(name):
         prev_ref = out.p_ref
         sim.advance(np.array(out.tau))
     assert sim.stop.count == 0 and worst <= 1e-3, f"{name}: {worst * 1e3:.3f} mm"
+
+
+_NO_JIT = """
+import json, sys
+import numpy as np
+from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
+from vuf_description import urdf_text
+out = {}
+for name in ("kong_huang", "ur5e"):
+    loop, params, state = InnerLoop.from_urdf(urdf_text(name)), InnerLoopParams(), InnerLoopState()
+    q, taus = np.zeros(6), []
+    for k, dx in enumerate((0.0, 0.001, 10.0, 0.002)):  # 10 m: the clamped target
+        state, o = loop.step(state, InnerLoopInputs(0.002 * k, q, np.full(6, 0.01), dx), params, 0.002)
+        taus.append(list(o.tau) + list(o.q_des))
+        q = np.array(o.q_des) + 1e-4
+    out[name] = taus
+print(json.dumps(out))
+"""
+
+
+def _inner_steps(jit: bool):
+    env = dict(os.environ, NUMBA_DISABLE_JIT="0" if jit else "1")
+    run = subprocess.run([sys.executable, "-c", _NO_JIT], env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def test_the_kernels_run_as_python_with_numba_disabled():
+    """NUMBA_DISABLE_JIT=1 runs the same source as plain Python (DESIGN §10): the inner loop
+    (closed form, DLS, clamp, G(q), PID) gives the compiled torques and targets."""
+    compiled, python = _inner_steps(True), _inner_steps(False)
+    for name in compiled:
+        np.testing.assert_allclose(python[name], compiled[name], rtol=0, atol=1e-12)  # measured: identical
