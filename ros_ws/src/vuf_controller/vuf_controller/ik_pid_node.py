@@ -76,6 +76,7 @@ class IkPidNode(Node):
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.loop = None  # InnerLoop once the URDF is known
+        self._params_cache = None  # ((reference, pid, ik), InnerLoopParams of them)
         self.joint_names = ()
         self.early_names = set()  # joint-name lists seen before the URDF arrived
         self.state = InnerLoopState()
@@ -116,7 +117,13 @@ class IkPidNode(Node):
         self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
 
     def _inner_params(self) -> InnerLoopParams:
-        return InnerLoopParams(self.params["reference"], self.params["pid"], self.params["ik"])
+        """The params in force; the same object while none changes (the inner loop repacks its
+        kernel arrays only when they do)."""
+        groups = (self.params["reference"], self.params["pid"], self.params["ik"])
+        cached = self._params_cache
+        if cached is None or any(a is not b for a, b in zip(groups, cached[0])):
+            self._params_cache = cached = (groups, InnerLoopParams(*groups))
+        return cached[1]
 
     def _set_description(self, urdf: str, where: str) -> None:
         """Build the inner loop from the URDF (ValueError with the reason if it cannot)."""

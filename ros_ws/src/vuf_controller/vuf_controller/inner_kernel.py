@@ -1,12 +1,15 @@
 """The compiled inner-loop step of `inner_loop.InnerLoop`: IK → qd_des → G(q) → joint PID in one
 kernel call (numba, `vuf_msgs_py.jit`); `inner_loop` keeps the dataclasses and the words.
 
-Arrays (float64), built once per (arm, IK params, PID params) or per step:
+Arrays (float64), built once per (arm, IK params, PID params) or per step; one ``buffer``
+(`pack`) holds the first three, as every array argument costs the dispatcher ~0.3 µs:
 
-- ``loop`` (`pack`): [kind, IK length, PID rows (6 x 5, `pid.PIDParams.rows`), gravity (3),
+- ``loop``: [kind, IK length, PID rows (6 x 5, `pid.PIDParams.rows`), gravity (3),
   rbd chain (6 x CHAIN_COLUMNS), the IK's own packed vector]; kind 0 = closed form
   (`ik_kernel`), 1 = damped least squares (`ik_dls`).
-- ``work`` (`work_for`): the rbd world of G(q), then the IK's workspace.
+- the commanded rotation R (9, row-major; `rotation_slot`), written when it changes;
+- ``work``: the rbd world of G(q), then the IK's workspace.
+- ``qq`` (2, 6): q and qd of the step.
 - ``state`` (N_STATE, `STATE_*` slots): the PID state (integral, held q_des and whether there
   is one, tau_g, tau) and the inner loop's last IK target (and whether there is one, and
   whether the joints were held).
@@ -40,21 +43,29 @@ BAD_Q, BAD_QDES, BAD_TAU_G, BAD_DT, RESTARTED = 8, 16, 32, 64, 128
 
 
 def pack(robot, ik, pid_params) -> np.ndarray:
-    """The `loop` vector of a RobotModel, its IK (ArmIK or DLSIK) and the PID params in force."""
-    own = ik.packed
-    loop = np.zeros(IK + own.shape[0])
-    loop[KIND], loop[N_IK] = (CLOSED_FORM if ik.closed_form else DLS), own.shape[0]
-    loop[ROWS:GRAVITY] = pid_params.rows.ravel()
-    loop[GRAVITY:CHAIN], loop[CHAIN:IK], loop[IK:] = robot.gravity_vector, robot.chain.ravel(), own
-    return loop
+    """The buffer of a RobotModel, its IK (ArmIK or DLSIK) and the PID params in force (R not
+    yet written: see `rotation_slot`)."""
+    own, own_work = ik.packed, (ik.work.buffer if ik.closed_form else ik.out)
+    r_at = IK + own.shape[0]
+    buffer = np.zeros(r_at + 9 + WORLD_SIZE * 6 + own_work.shape[0])
+    buffer[KIND], buffer[N_IK] = (CLOSED_FORM if ik.closed_form else DLS), own.shape[0]
+    buffer[ROWS:GRAVITY] = pid_params.rows.ravel()
+    buffer[GRAVITY:CHAIN], buffer[CHAIN:IK], buffer[IK:r_at] = robot.gravity_vector, robot.chain.ravel(), own
+    buffer[r_at + 9 + WORLD_SIZE * 6:] = own_work  # the closed form's workspace holds its layout
+    return buffer
 
 
-def work_for(ik) -> np.ndarray:
-    """The `work` vector of an ArmIK or DLSIK."""
-    own = ik.work.buffer if ik.closed_form else ik.out
-    work = np.zeros(WORLD_SIZE * 6 + own.shape[0])
-    work[WORLD_SIZE * 6:] = own  # the closed form's buffer holds its layout in it
-    return work
+def rotation_slot(buffer: np.ndarray) -> slice:
+    """Where R goes in the buffer."""
+    r_at = IK + int(buffer[N_IK])
+    return slice(r_at, r_at + 9)
+
+
+@kernel
+def _split(buffer):
+    """(loop, R, work) views of a buffer."""
+    r_at = IK + int(buffer[N_IK])
+    return buffer[:r_at], buffer[r_at:r_at + 9].reshape((3, 3)), buffer[r_at + 9:]
 
 
 @kernel
@@ -76,6 +87,13 @@ def _ik_results(loop, work):
         q, info, _reps, _cands = ik_kernel.views(buf)
         return q, info[ik_kernel.I_NEAR:ik_kernel.I_NEAR + 3]
     return buf[ik_dls.OUT_Q:ik_dls.OUT_Q + 6], buf[ik_dls.OUT_NEAR:ik_dls.OUT_NEAR + 3]
+
+
+@kernel
+def hold_torque(buffer, state, q, qd, q_des, dt):
+    """`joint_torque` to q_des with qd_des = 0 (the hold of `inner_loop.InnerLoop.hold`)."""
+    loop, _R, work = _split(buffer)
+    return joint_torque(loop, work, state, q, qd, q_des, np.zeros(6), dt)
 
 
 @kernel
@@ -132,10 +150,13 @@ def _t6(x):
 
 
 @kernel
-def step(loop, work, state, q, qd, p_cmd, R, dt):
+def step(buffer, state, qq, p_cmd, dt):
     """One inner-loop step (the `inner_loop` module docstring, items 2-4) for the commanded
-    position p_cmd (replaced in place by the nearest reachable point when the IK clamps it).
-    Returns (flags, mask, tau, q_des, integral, PID q_des, tau_g, the next state vector)."""
+    position p_cmd (replaced in place by the nearest reachable point when the IK clamps it)
+    in the buffer's R. Returns (flags, mask, tau, q_des, integral, PID q_des, tau_g, the next
+    state vector)."""
+    loop, R, work = _split(buffer)
+    q, qd = qq[0], qq[1]
     has_prev = state[S_HAS_QDES] != 0.0
     prev = state[S_QDES:S_QDES + 6]
     seed = prev if has_prev else q

@@ -141,8 +141,8 @@ class InnerLoop:
         self._pid_given: Optional[pid.PIDParams] = None
         self._pid_used: Optional[pid.PIDParams] = None
         self._packed_for = (None, None)
-        self._loop = self._work = None
-        self._rotation = (None, None)  # (R given, R the kernel gets)
+        self._buffer = None  # inner_kernel's, for the params in _packed_for
+        self._rotation = None  # the R last written into it
         self.warm_up()
 
     @classmethod
@@ -165,14 +165,18 @@ class InnerLoop:
             self._pid_given, self._pid_used = params, used
         return self._pid_used
 
-    def _arrays(self, params: InnerLoopParams):
-        """(loop, work) of inner_kernel for these IK and PID params (packed when they change)."""
+    def _arrays(self, params: InnerLoopParams, R: np.ndarray) -> np.ndarray:
+        """inner_kernel's buffer for these IK and PID params (packed when they change) with R
+        in it. R is copied when it is another array than last time or a writable one: the
+        reference's constant rotation is read-only and written once."""
         if self._packed_for[0] is not params.ik or self._packed_for[1] is not params.pid:
             ik = self._solver(params.ik)
-            self._loop = K.pack(self.robot, ik, self._pid_params(params.pid))
-            self._work = K.work_for(ik)
-            self._packed_for = (params.ik, params.pid)
-        return self._loop, self._work
+            self._buffer = K.pack(self.robot, ik, self._pid_params(params.pid))
+            self._packed_for, self._rotation = (params.ik, params.pid), None
+        if R is not self._rotation or R.flags.writeable:
+            self._buffer[K.rotation_slot(self._buffer)] = np.asarray(R, dtype=float).ravel()
+            self._rotation = R
+        return self._buffer
 
     def warm_up(self) -> None:
         """Run `step` (IK ok, IK clamped) and `hold` once on throw-away states, so that numba
@@ -184,31 +188,33 @@ class InnerLoop:
         state, _ = self.step(state, InnerLoopInputs(0.002, zeros, zeros, 10.0), params, 0.002)
         self.hold(state, InnerLoopInputs(0.004, zeros, zeros, 0.0), params, 0.002, "warm-up")
 
-    def _writable(self, R: np.ndarray) -> np.ndarray:
-        """R, or for a read-only R (the reference's constant rotation) one writable copy of it,
-        made once: the dispatcher types a read-only array ~1 µs slower on the 2-core VM."""
-        if R is not self._rotation[0]:
-            self._rotation = (R, R if R.flags.writeable else np.array(R))
-        return self._rotation[1]
-
     def step(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams,
              dt: float) -> Tuple[InnerLoopState, InnerLoopOutput]:
-        q, t = _joints(inputs.q), inputs.t
-        if len(q) != N_JOINTS or not math.isfinite(t):
+        t = inputs.t
+        try:  # the usual input: q and qd six numbers each, in one array
+            qq = np.array((inputs.q, inputs.qd), dtype=float)
+        except (TypeError, ValueError):
+            qq = None
+        if qq is None or qq.shape != (2, N_JOINTS):
+            q = _joints(inputs.q)
+            if len(q) != N_JOINTS:
+                return self.hold(state, inputs, params, dt, f"malformed input (t = {inputs.t!r}, {len(q)} joints)")
+            qd = _vector(inputs.qd)
+            qq = np.array((q, qd if len(qd) == N_JOINTS else np.full(N_JOINTS, math.nan)))  # malformed: bad
+        q = qq[0]
+        if not math.isfinite(t):
             return self.hold(state, inputs, params, dt, f"malformed input (t = {inputs.t!r}, {len(q)} joints)")
         p_ref, R, _v = reference_pose(t, params.reference)
         delta_x = inputs.delta_x if math.isfinite(inputs.delta_x) else 0.0
         p_cmd = p_ref.copy()
         p_cmd[0] += delta_x
-        loop, work = self._arrays(params)
         flags, mask, tau, q_des, integral, pid_q_des, tau_g, vector = K.step(
-            loop, work, _state_array(state, state.q_hold is not None), q, _vector(inputs.qd), p_cmd,
-            self._writable(R), float(dt))
+            self._arrays(params, R), _state_array(state, state.q_hold is not None), qq, p_cmd, float(dt))
         reason = ""
         if flags & K.IK_FIRST_FAILED:  # the words for it: the same IK call again, on its own
             p_first = p_ref.copy()
             p_first[0] += delta_x
-            reason = self._ik.solve(p_first, self._writable(R), state.q_des if state.q_des is not None else q).reason
+            reason = self._ik.solve(p_first, R, state.q_des if state.q_des is not None else q).reason
             if flags & K.IK_CLAMPED:
                 reason = f"target clamped to the nearest reachable point: {reason}"
         ok = bool(flags & K.IK_OK)
@@ -227,10 +233,9 @@ class InnerLoop:
         p_ref, R, _v = reference_pose(inputs.t, params.reference) if math.isfinite(inputs.t) else \
             reference_pose(0.0, params.reference)
         target = state.q_hold or state.q_des or (tuple(q.tolist()) if len(q) == N_JOINTS else _ZEROS)
-        loop, work = self._arrays(params)
-        flags, mask, tau, integral, pid_q_des, tau_g = K.joint_torque(
-            loop, work, _state_array(state, state.q_hold is not None), q, _vector(inputs.qd),
-            _vector(target), np.zeros(N_JOINTS), float(dt))
+        flags, mask, tau, integral, pid_q_des, tau_g = K.hold_torque(
+            self._arrays(params, R), _state_array(state, state.q_hold is not None), q, _vector(inputs.qd),
+            _vector(target), float(dt))
         pid_state, fault = self._pid_result(state, flags, tau, integral, pid_q_des, tau_g, dt)
         new = InnerLoopState(pid_state, state.q_des, state.ik_failures, state.ik_clamped, tuple(target))
         return new, InnerLoopOutput(tau, p_ref, R, p_ref.copy(), tuple(target), False, "", _SAT[mask], fault,
