@@ -36,6 +36,7 @@ from vuf_description.rbd_kernels import CHAIN_COLUMNS, FRAME_COLUMNS, WORLD_SIZE
 from vuf_msgs_py.jit import kernel
 
 from .ik import IKParams, IKResult, solved
+from .ik_kernel import finite
 
 _CONVERGED = 1e-13  # m or rad: iterating further only meets rounding
 _MAX_DAMPING = 1e4  # lambda^2 (m^2) beyond which a rejected step ends the search
@@ -139,13 +140,8 @@ def damped_step(J, e, damping, dq):
 def iterate(packed, p, R, qc, out):
     """The iteration of the module docstring from the seed qc; returns OK or FAILED with q,
     the reached position and the residual in out, NON_FINITE for a non-finite input."""
-    for i in range(3):
-        if not math.isfinite(p[i]) or not (math.isfinite(R[i, 0]) and math.isfinite(R[i, 1])
-                                           and math.isfinite(R[i, 2])):
-            return NON_FINITE
-    for i in range(6):
-        if not math.isfinite(qc[i]):
-            return NON_FINITE
+    if not finite(p, R, qc):
+        return NON_FINITE
     chain = packed[CHAIN:FRAME].reshape((6, CHAIN_COLUMNS))
     frame = packed[FRAME:N_PACKED]
     lo, hi, floor = packed[LO:LO + 6], packed[HI:HI + 6], packed[DAMP]

@@ -27,7 +27,6 @@ from .ik_dls import DLSIK
 
 N_JOINTS = 6
 TOOL_FRAME = "tool0"
-LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _EXACT = 1e-12  # geometry tolerance of the closed-form family (the URDF numbers are exact)
 _WRIST_AXES = ("z", "y", "y", "z", "y", "z")  # the family ik.ArmIK solves
 
