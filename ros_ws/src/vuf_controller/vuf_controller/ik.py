@@ -31,10 +31,9 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-Joints = Tuple[float, float, float, float, float, float]
-
 from . import ik_kernel as K
 
+Joints = Tuple[float, float, float, float, float, float]
 _ND, _F64 = np.ndarray, np.dtype(np.float64)
 
 
@@ -161,7 +160,8 @@ class WristGeometry:
 
 class ArmIK:
     """Closed-form IK of a `robot_model.RobotModel` whose `wrist` geometry is the spherical-wrist
-    family (packed once, at construction); FK and the residual check on its compiled chain."""
+    family (packed once, at construction); FK and the residual check on its compiled chain.
+    One preallocated workspace per solver: not thread-safe (one per node, as the RobotModel)."""
 
     closed_form = True
 
