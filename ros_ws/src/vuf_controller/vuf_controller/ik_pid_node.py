@@ -39,7 +39,7 @@ from vuf_msgs_py.runtime import (MatchGate, SchedulingParams, configure_scheduli
 
 from . import safety
 from .ik import IKParams
-from .inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
+from .inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState, load_kernels
 from .pid import PIDParams
 from .reference import ReferenceParams
 
@@ -94,6 +94,7 @@ class IkPidNode(Node):
         self.hold_reason = ""
         self.diag_gate = safety.DiagnosticsGate()
         self.conditions = {}  # name -> (level, text, sim time last seen)
+        load_kernels()  # before anything is advertised: ~1 s, or the compile after install
         # Publishers
         self.pub_torque = self.create_publisher(JointState, topics.TORQUE_CMD, qos_for(topics.TORQUE_CMD))
         self.pub_reference = self.create_publisher(PoseStamped, topics.REFERENCE_POSE, qos_for(topics.REFERENCE_POSE))

@@ -15,8 +15,8 @@ Arrays (float64), built once per (arm, IK params, PID params) or per step; one `
   whether the joints were held).
 
 Both kernels return (flags, saturation mask, tau, [q_des,] integral, PID q_des, tau_g[, the
-next state vector]); the flag bits say what happened (IK ok, first IK call failed, target clamped, the PID's input faults as
-in `pid.step`, PID restarted at G(q)).
+next state vector]); the flag bits say what happened (IK ok, first IK call failed, target
+clamped, the PID's input faults as in `pid.step`, PID restarted at G(q)).
 """
 from __future__ import annotations
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from . import inner_kernel as K
 from . import pid
-from .pid import N_JOINTS
+from .pid import N_JOINTS, SATURATION
 from .ik import IKParams
 from .reference import ReferenceParams, reference_pose
 from .robot_model import TOOL_FRAME, RobotModel, make_ik
@@ -39,7 +39,7 @@ from .robot_model import TOOL_FRAME, RobotModel, make_ik
 _ND, _F64 = np.ndarray, np.dtype(np.float64)
 _ZEROS = (0.0,) * N_JOINTS
 _NONE = np.zeros(0)  # stands for a malformed vector: the kernels see a wrong length
-_SAT = pid._SAT
+
 _FAULTS = ((K.BAD_QDES, "non-finite or malformed q_des/qd_des: holding the last good target"),
            (K.BAD_TAU_G, "non-finite or malformed tau_g: holding the last good gravity torque"))
 
@@ -129,6 +129,15 @@ def _state_array(state: InnerLoopState, holding: bool) -> np.ndarray:
     if array.shape != (K.N_STATE,):
         raise ValueError(f"malformed InnerLoopState (every vector has {N_JOINTS} values): {state!r}")
     return array
+
+
+def load_kernels() -> None:
+    """Load (or, on the first run after install, compile) the inner loop's kernels in this
+    process, on the Table 2 arm: numba's first call costs ~1 s even from its cache, and the
+    kernels' types do not depend on the arm. A node calls it before it advertises its topics,
+    so that a peer in lockstep never waits on it (the URDF may come only later)."""
+    from vuf_description import urdf_text
+    InnerLoop.from_urdf(urdf_text("kong_huang"))
 
 
 class InnerLoop:
@@ -223,7 +232,7 @@ class InnerLoop:
                                                       state.ik_clamped + bool(flags & K.IK_CLAMPED), None))
         new.__dict__["_vector"] = (vector, pid_state)
         return new, _frozen(InnerLoopOutput, _OUTPUT_FIELDS,
-                            (tau, p_ref, R, p_cmd, q_des, ok, reason, _SAT[mask], fault, ""))
+                            (tau, p_ref, R, p_cmd, q_des, ok, reason, SATURATION[mask], fault, ""))
 
     def hold(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams, dt: float,
              why: str) -> Tuple[InnerLoopState, InnerLoopOutput]:
@@ -238,7 +247,7 @@ class InnerLoop:
             _vector(target), float(dt))
         pid_state, fault = self._pid_result(state, flags, tau, integral, pid_q_des, tau_g, dt)
         new = InnerLoopState(pid_state, state.q_des, state.ik_failures, state.ik_clamped, tuple(target))
-        return new, InnerLoopOutput(tau, p_ref, R, p_ref.copy(), tuple(target), False, "", _SAT[mask], fault,
+        return new, InnerLoopOutput(tau, p_ref, R, p_ref.copy(), tuple(target), False, "", SATURATION[mask], fault,
                                     why or "holding")
 
     @staticmethod

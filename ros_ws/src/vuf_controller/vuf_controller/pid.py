@@ -141,7 +141,8 @@ _NOT_SAT = (False,) * N_JOINTS
 
 
 _ND, _F64 = np.ndarray, np.dtype(np.float64)
-_SAT = tuple(tuple(bool(mask >> j & 1) for j in range(N_JOINTS)) for mask in range(1 << N_JOINTS))
+SATURATION = tuple(  # SATURATION[mask]: which joints a saturation bit mask names
+    tuple(bool(mask >> j & 1) for j in range(N_JOINTS)) for mask in range(1 << N_JOINTS))
 
 
 def _vec(x) -> Optional[np.ndarray]:
@@ -173,7 +174,7 @@ def step(state: PIDState, inputs: PIDInputs, params: PIDParams, dt: float
         mask, tau, integral, q_des, tau_g = law(q, qd, q_des, qd_des, tau_g, _integral(state),
                                                 params.rows, dt)
         if mask >= 0:
-            return PIDState(integral, q_des, tau_g, tau), PIDOutput(tau, _SAT[mask], "")
+            return PIDState(integral, q_des, tau_g, tau), PIDOutput(tau, SATURATION[mask], "")
     return _step_checked(state, inputs, params, dt)
 
 
@@ -201,7 +202,7 @@ def _step_checked(state: PIDState, inputs: PIDInputs, params: PIDParams, dt
                                             params.rows, float(dt), False)
     if mask < 0:  # held values of the wrong length
         raise ValueError(f"PIDState holds malformed values: {state!r}")
-    return PIDState(integral, q_des, tau_g, tau), PIDOutput(tau, _SAT[mask], "; ".join(faults))
+    return PIDState(integral, q_des, tau_g, tau), PIDOutput(tau, SATURATION[mask], "; ".join(faults))
 
 
 @kernel
