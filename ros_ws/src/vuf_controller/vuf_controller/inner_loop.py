@@ -40,6 +40,7 @@ _ND, _F64 = np.ndarray, np.dtype(np.float64)
 _ZEROS = (0.0,) * N_JOINTS
 _NONE = np.zeros(0)  # stands for a malformed vector: the kernels see a wrong length
 
+_PID_FLAGS = K.BAD_Q | K.BAD_QDES | K.BAD_TAU_G | K.BAD_DT | K.RESTARTED
 _FAULTS = ((K.BAD_QDES, "non-finite or malformed q_des/qd_des: holding the last good target"),
            (K.BAD_TAU_G, "non-finite or malformed tau_g: holding the last good gravity torque"))
 
@@ -182,9 +183,9 @@ class InnerLoop:
             ik = self._solver(params.ik)
             self._buffer = K.pack(self.robot, ik, self._pid_params(params.pid))
             self._packed_for, self._rotation = (params.ik, params.pid), None
-        if R is not self._rotation or R.flags.writeable:
+        if R is not self._rotation:
             self._buffer[K.rotation_slot(self._buffer)] = np.asarray(R, dtype=float).ravel()
-            self._rotation = R
+            self._rotation = None if R.flags.writeable else R  # a writable R may change in place
         return self._buffer
 
     def warm_up(self) -> None:
@@ -227,7 +228,10 @@ class InnerLoop:
             if flags & K.IK_CLAMPED:
                 reason = f"target clamped to the nearest reachable point: {reason}"
         ok = bool(flags & K.IK_OK)
-        pid_state, fault = self._pid_result(state, flags, tau, integral, pid_q_des, tau_g, dt)
+        if flags & _PID_FLAGS:
+            pid_state, fault = self._pid_result(state, flags, tau, integral, pid_q_des, tau_g, dt)
+        else:  # the usual step
+            pid_state, fault = pid.PIDState(integral, pid_q_des, tau_g, tau), ""
         new = _frozen(InnerLoopState, _STATE_FIELDS, (pid_state, q_des, state.ik_failures + (not ok),
                                                       state.ik_clamped + bool(flags & K.IK_CLAMPED), None))
         new.__dict__["_vector"] = (vector, pid_state)
