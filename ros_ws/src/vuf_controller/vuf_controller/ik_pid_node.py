@@ -39,7 +39,7 @@ from vuf_msgs_py.runtime import (MatchGate, SchedulingParams, configure_scheduli
 
 from . import safety
 from .ik import IKParams
-from .inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
+from .inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState, load_kernels
 from .pid import PIDParams
 from .reference import ReferenceParams
 
@@ -76,6 +76,7 @@ class IkPidNode(Node):
         # Parameters
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.loop = None  # InnerLoop once the URDF is known
+        self._params_cache = None  # ((reference, pid, ik), InnerLoopParams of them)
         self.joint_names = ()
         self.early_names = set()  # joint-name lists seen before the URDF arrived
         self.state = InnerLoopState()
@@ -93,6 +94,7 @@ class IkPidNode(Node):
         self.hold_reason = ""
         self.diag_gate = safety.DiagnosticsGate()
         self.conditions = {}  # name -> (level, text, sim time last seen)
+        load_kernels()  # before anything is advertised: ~1 s, or the compile after install
         # Publishers
         self.pub_torque = self.create_publisher(JointState, topics.TORQUE_CMD, qos_for(topics.TORQUE_CMD))
         self.pub_reference = self.create_publisher(PoseStamped, topics.REFERENCE_POSE, qos_for(topics.REFERENCE_POSE))
@@ -116,7 +118,13 @@ class IkPidNode(Node):
         self.scheduling = configure_scheduling(self.params["sched"].realtime_priority, self.get_logger().warning)
 
     def _inner_params(self) -> InnerLoopParams:
-        return InnerLoopParams(self.params["reference"], self.params["pid"], self.params["ik"])
+        """The params in force; the same object while none changes (the inner loop repacks its
+        kernel arrays only when they do)."""
+        groups = (self.params["reference"], self.params["pid"], self.params["ik"])
+        cached = self._params_cache
+        if cached is None or any(a is not b for a, b in zip(groups, cached[0])):
+            self._params_cache = cached = (groups, InnerLoopParams(*groups))
+        return cached[1]
 
     def _set_description(self, urdf: str, where: str) -> None:
         """Build the inner loop from the URDF (ValueError with the reason if it cannot)."""
