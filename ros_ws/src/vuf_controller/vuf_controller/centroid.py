@@ -21,6 +21,9 @@ set vertex and a second active set, or in the cell of an overlap kink) take the 
 (`_generic`: prefix sums for the grid, crossing points inserted one by one), exact in every
 case.  In a closed-loop run they are ~5 % of the steps, almost all at the noise-free steady
 state, where cuts of 1e-12 sit next to a vertex.  Fast and general paths agree to ~1e-14.
+
+The class builds the tables once (numpy); `table()` packs them into one float64 array (`pack`,
+parts read back with `part`) and `centroid` is the numba kernel that evaluates them.
 """
 from __future__ import annotations
 
@@ -28,6 +31,8 @@ from bisect import bisect_left
 from typing import List, Sequence, Tuple
 
 import numpy as np
+
+from vuf_msgs_py.jit import kernel
 
 from .fuzzy import augmented_integrals, seven_sets
 
@@ -85,7 +90,7 @@ class SevenSetCentroid:
         self._init_vertices(z)
         self._init_generic(z, mf)
         self._init_overlaps()
-        self.fast = self._make_fast()
+        self._table = _centroid_table(self)
 
     def _init_vertices(self, z: np.ndarray) -> None:
         """Thresholds on a cut beyond which a crossing lands in a cell holding a set vertex."""
@@ -164,146 +169,252 @@ class SevenSetCentroid:
 
     def __call__(self, cuts: Sequence[float]) -> float:
         """Centroid for cuts (7 floats in [0, 1], NB..PB); 0.0 when nothing fires."""
-        return self.fast(_ALL, cuts)
+        return centroid(self._table, np.asarray(cuts, dtype=float))
 
-    def _make_fast(self):
-        """The shortcut path as a closure (locals, no attribute look-ups: it runs twice per step)."""
-        iso, mid_cell, z, z0, inv_h, h = self.iso, self.mid_cell, self.z, self.z0, self.inv_h, self.h
-        over_a, over_b, over_ab, over_full = self.overlap_a, self.overlap_b, self.overlap_ab, self.overlap_full
-        foot_rise, foot_fall, peak_thr = self.rise_thr, self.fall_thr, self.peak_thr
-        foot_any = [max(a, b) for a, b in zip(foot_rise, foot_fall)]
-        iso_edges = [edges for edges, _ in iso]
-        iso_coef = [coef for _, coef in iso]
-        generic = self._generic
+    def table(self) -> np.ndarray:
+        """The packed tables (`C_*` parts) the kernels read."""
+        return self._table
 
-        def fast(active: Sequence[int], cuts: Sequence[float]) -> float:
-            """Centroid from candidate labels (ascending; zero cuts are skipped) and the 7 cuts."""
-            area = moment = 0.0
-            prev_j = -2
-            ca = 0.0
-            for j in active:
-                c = cuts[j]
-                if c <= 0.0:
-                    continue
-                if c < foot_any[j] or c > peak_thr[j]:   # a crossing may sit in a vertex cell
-                    if c < foot_rise[j] and ((j > 0 and cuts[j - 1] > 0.0) or (j > 1 and cuts[j - 2] > 0.0)):
-                        return generic(cuts)
-                    if c < foot_fall[j] and ((j < 6 and cuts[j + 1] > 0.0) or (j < 5 and cuts[j + 2] > 0.0)):
-                        return generic(cuts)
-                    if c > peak_thr[j] and (cuts[j - 1] > 0.0 or cuts[j + 1] > 0.0):
-                        return generic(cuts)
-                lo, inv, a0, a1, a2, a3, m0, m1, m2, m3 = iso_coef[j][bisect_left(iso_edges[j], c) - 1]
-                t = (c - lo) * inv
-                area += a0 + t * (a1 + t * (a2 + t * a3))
-                moment += m0 + t * (m1 + t * (m2 + t * m3))
-                if prev_j == j - 1:
-                    # overlap of sets j-1 (cut ca, falling) and j (cut c, rising) on [left, left + 1]
-                    m = j - 1
-                    left = j - 4.0
-                    if ca < c:
-                        ct = ca
-                        table = over_a[m]
-                        if ct < 0.5 and (c - ca < h or 1.0 - 2.0 * ca < h):
-                            k = int((left + ca - z0) * inv_h)   # cell of the overlap kink
-                            if left + c < z[k + 1] or left + 1.0 - ca < z[k + 1]:
-                                return generic(cuts)
-                    elif c < ca:
-                        ct = c
-                        table = over_b[m]
-                        if ct < 0.5 and (ca - c < h or 1.0 - 2.0 * c < h):
-                            k = int((left + 1.0 - c - z0) * inv_h)
-                            if left + 1.0 - ca > z[k] or left + c > z[k]:
-                                return generic(cuts)
-                    else:
-                        ct = c
-                        table = over_ab[m]
-                    if ct >= 0.5:
-                        if ca - 0.5 < h or c - 0.5 < h:
-                            cell_lo, cell_hi = mid_cell[m]
-                            if left + 1.0 - ca > cell_lo or left + c < cell_hi:
-                                return generic(cuts)
-                        fa, fm = over_full[m]
-                        area -= fa
-                        moment -= fm
-                    else:
-                        edges, coef = table
-                        lo, inv, a0, a1, a2, a3, m0, m1, m2, m3 = coef[bisect_left(edges, ct) - 1]
-                        t = (ct - lo) * inv
-                        area -= a0 + t * (a1 + t * (a2 + t * a3))
-                        moment -= m0 + t * (m1 + t * (m2 + t * m3))
-                prev_j = j
-                ca = c
-            if area <= 0.0:
-                return 0.0
-            return moment / area
 
-        return fast
+def pack(parts: Sequence[np.ndarray]) -> np.ndarray:
+    """One float64 array: a header of (offset, rows, cols) per part, then each part, C order."""
+    parts = [np.atleast_2d(np.asarray(p, dtype=float)) for p in parts]
+    header = np.zeros(3 * len(parts))
+    offset = header.size
+    for i, p in enumerate(parts):
+        header[3 * i:3 * i + 3] = offset, p.shape[0], p.shape[1]
+        offset += p.size
+    return np.concatenate([header] + [p.ravel() for p in parts])
 
-    def _generic(self, cuts: Sequence[float]) -> float:
-        """Exact in every configuration: grid sums by prefix sums, crossing points one by one."""
-        s0 = s1 = 0.0
-        points = []
-        prev = False
-        for j in range(7):
-            c = cuts[j]
-            if c <= 0.0:
-                prev = False
-                continue
-            v, p0, p1, q, count = self.sums[j]
-            i = bisect_left(v, c)
-            s0 += p0[i] + c * (count - i)
-            s1 += p1[i] + c * q[i]
-            if prev:
-                ct = c if c < cuts[j - 1] else cuts[j - 1]
-                v, p0, p1, q, count = self.tents[j - 1]
-                i = bisect_left(v, ct)
-                s0 -= p0[i] + ct * (count - i)
-                s1 -= p1[i] + ct * q[i]
-            prev = True
-            if j > 0:
-                r, base = self.rising[j]
-                i = bisect_left(r, c)
-                if 0 < i < len(r):
-                    points.append((base + i - 1, (c - r[i - 1]) / (r[i] - r[i - 1])))
-            if j < 6:
-                f, top = self.falling[j]
-                i = bisect_left(f, c)
-                if 0 < i < len(f):
-                    points.append((top - i, (c - f[i]) / (f[i - 1] - f[i])))
-        if s0 <= 0.0:
-            return 0.0
-        h = self.h
-        a_first, a_last = cuts[0], cuts[6]
-        area = h * (s0 - 0.5 * (a_first + a_last))
-        moment = (h * (s1 - 0.5 * (self.z[0] * a_first + self.z[-1] * a_last))
-                  + h * h / 6.0 * (a_first - a_last))
-        points.sort()
-        d_area, d_moment = self._insertions(points, cuts)
-        area += d_area
-        moment += d_moment
-        return moment / area if area > 0.0 else 0.0
 
-    def _insertions(self, points: list, cuts: Sequence[float]) -> Tuple[float, float]:
-        """Area and moment added by inserting crossing points (sorted by cell, then fraction)."""
-        h, z = self.h, self.z
-        d_area = d_moment = 0.0
-        last_cell = -1
-        left_s = left_v = 0.0
-        for k, s in points:
-            ak = ak1 = ac = 0.0
-            for j, ta, tb in self.cells[k]:
-                c = cuts[j]
-                if c > 0.0:
-                    ak = max(ak, min(c, ta))
-                    ak1 = max(ak1, min(c, tb))
-                    ac = max(ac, min(c, ta + (tb - ta) * s))
-            if k != last_cell:
-                left_s, left_v = 0.0, ak
-            width = 1.0 - left_s
-            if width > 0.0:
-                delta = ac - (left_v + (ak1 - left_v) * (s - left_s) / width)
-                part = 0.5 * h * width * delta
-                d_area += part
-                d_moment += part * (3.0 * z[k] + h * (left_s + s + 1.0)) / 3.0
-            last_cell, left_s, left_v = k, s, ac
-        return d_area, d_moment
+@kernel
+def part(t, i):
+    """Part i of a `pack`ed array, as its 2-D view."""
+    o, r, c = int(t[3 * i]), int(t[3 * i + 1]), int(t[3 * i + 2])
+    return t[o:o + r * c].reshape(r, c)
+
+
+# parts of the packed centroid tables (order of `_centroid_table`)
+(C_ISO_EDGES, C_ISO_COEF, C_ISO_N, C_OV_EDGES, C_OV_COEF, C_OV_N, C_OV_FULL, C_THR, C_MID, C_Z, C_SCAL,
+ C_SUMS, C_SUMS_N, C_TENTS, C_TENTS_N, C_RISE, C_RISE_META, C_FALL, C_FALL_META, C_CELLS, C_CELLS_N) = range(21)
+C_PARTS = 21
+
+
+def _padded(rows: Sequence[Sequence[float]], width: int) -> np.ndarray:
+    out = np.full((len(rows), width), np.inf)
+    for i, r in enumerate(rows):
+        out[i, :len(r)] = r
+    return out
+
+
+def _coef_block(tables: Sequence[list], width: int) -> np.ndarray:
+    out = np.zeros((len(tables) * width, 10))
+    for i, coef in enumerate(tables):
+        out[i * width:i * width + len(coef)] = np.asarray(coef)
+    return out
+
+
+def _centroid_table(c: "SevenSetCentroid") -> np.ndarray:
+    """The tables of `c` as `C_*` parts (ragged lists padded to one width per part)."""
+    iso_e = [e for e, _ in c.iso]
+    le = max(map(len, iso_e))
+    over = [t for store in (c.overlap_a, c.overlap_b, c.overlap_ab) for t in store]   # s * 6 + m
+    ov_e = [e for e, _ in over]
+    lo = max(map(len, ov_e))
+    thr = [c.rise_thr, c.fall_thr, c.peak_thr, [max(a, b) for a, b in zip(c.rise_thr, c.fall_thr)]]
+
+    def sums(items):
+        width = max(len(s[1]) for s in items)
+        return _padded([row for s in items for row in s[:4]], width), [[s[4] for s in items]]
+
+    sums_rows, sums_n = sums(c.sums)
+    tents_rows, tents_n = sums(c.tents)
+    cells = np.zeros(((c.n - 1) * 3, 3))
+    for k, cell in enumerate(c.cells):
+        cells[3 * k:3 * k + len(cell)] = cell
+    return pack([_padded(iso_e, le), _coef_block([t for _, t in c.iso], le), [[len(e) for e in iso_e]],
+                 _padded(ov_e, lo), _coef_block([t for _, t in over], lo), [[len(e) for e in ov_e]],
+                 c.overlap_full, thr, c.mid_cell, [c.z], [[c.n, c.h, c.inv_h, c.z0]],
+                 sums_rows, sums_n, tents_rows, tents_n,
+                 _padded([r for r, _ in c.rising], max(len(r) for r, _ in c.rising)),
+                 [[len(r), b] for r, b in c.rising],
+                 _padded([f for f, _ in c.falling], max(len(f) for f, _ in c.falling)),
+                 [[len(f), b] for f, b in c.falling],
+                 cells, [[len(cell) for cell in c.cells]]])
+
+
+@kernel
+def bisect_left(row, count, x):
+    """bisect.bisect_left on row[:count]."""
+    lo, hi = 0, count
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if row[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@kernel
+def _cubic(coef, r, c):
+    """Area and moment of tabulated cubic row r at cut c."""
+    t = (c - coef[r, 0]) * coef[r, 1]
+    return (coef[r, 2] + t * (coef[r, 3] + t * (coef[r, 4] + t * coef[r, 5])),
+            coef[r, 6] + t * (coef[r, 7] + t * (coef[r, 8] + t * coef[r, 9])))
+
+
+@kernel
+def centroid(t, cuts):
+    """The shortcut path (module docstring) on packed tables t; `generic` where it does not hold."""
+    iso_e, iso_c, iso_n = part(t, C_ISO_EDGES), part(t, C_ISO_COEF), part(t, C_ISO_N)
+    ov_e, ov_c, ov_n, ov_full = part(t, C_OV_EDGES), part(t, C_OV_COEF), part(t, C_OV_N), part(t, C_OV_FULL)
+    thr, mid_cell, z, scal = part(t, C_THR), part(t, C_MID), part(t, C_Z)[0], part(t, C_SCAL)[0]
+    h, inv_h, z0 = scal[1], scal[2], scal[3]
+    le, lo_w = iso_e.shape[1], ov_e.shape[1]
+    area = moment = 0.0
+    prev_j = -2
+    ca = 0.0
+    for j in range(7):
+        c = cuts[j]
+        if c <= 0.0:
+            continue
+        if c < thr[3, j] or c > thr[2, j]:   # a crossing may sit in a vertex cell
+            if c < thr[0, j] and ((j > 0 and cuts[j - 1] > 0.0) or (j > 1 and cuts[j - 2] > 0.0)):
+                return generic(t, cuts)
+            if c < thr[1, j] and ((j < 6 and cuts[j + 1] > 0.0) or (j < 5 and cuts[j + 2] > 0.0)):
+                return generic(t, cuts)
+            if c > thr[2, j] and (cuts[j - 1] > 0.0 or cuts[j + 1] > 0.0):
+                return generic(t, cuts)
+        da, dm = _cubic(iso_c, j * le + bisect_left(iso_e[j], int(iso_n[0, j]), c) - 1, c)
+        area += da
+        moment += dm
+        if prev_j == j - 1:
+            # overlap of sets j-1 (cut ca, falling) and j (cut c, rising) on [left, left + 1]
+            m = j - 1
+            left = j - 4.0
+            if ca < c:
+                ct = ca
+                s = 0
+                if ct < 0.5 and (c - ca < h or 1.0 - 2.0 * ca < h):
+                    k = int((left + ca - z0) * inv_h)   # cell of the overlap kink
+                    if left + c < z[k + 1] or left + 1.0 - ca < z[k + 1]:
+                        return generic(t, cuts)
+            elif c < ca:
+                ct = c
+                s = 1
+                if ct < 0.5 and (ca - c < h or 1.0 - 2.0 * c < h):
+                    k = int((left + 1.0 - c - z0) * inv_h)
+                    if left + 1.0 - ca > z[k] or left + c > z[k]:
+                        return generic(t, cuts)
+            else:
+                ct = c
+                s = 2
+            if ct >= 0.5:
+                if ca - 0.5 < h or c - 0.5 < h:
+                    if left + 1.0 - ca > mid_cell[m, 0] or left + c < mid_cell[m, 1]:
+                        return generic(t, cuts)
+                area -= ov_full[m, 0]
+                moment -= ov_full[m, 1]
+            else:
+                row = s * 6 + m
+                da, dm = _cubic(ov_c, row * lo_w + bisect_left(ov_e[row], int(ov_n[0, row]), ct) - 1, ct)
+                area -= da
+                moment -= dm
+        prev_j = j
+        ca = c
+    if area <= 0.0:
+        return 0.0
+    return moment / area
+
+
+@kernel
+def _sums_at(rows, r, count, c):
+    """Grid sums of min(c, values) from sorted values and prefix sums (rows r .. r + 3)."""
+    i = bisect_left(rows[r], count, c)
+    return rows[r + 1, i] + c * (count - i), rows[r + 2, i] + c * rows[r + 3, i]
+
+
+@kernel
+def generic(t, cuts):
+    """Exact in every configuration: grid sums by prefix sums, crossing points one by one."""
+    sums, sums_n, tents, tents_n = part(t, C_SUMS), part(t, C_SUMS_N), part(t, C_TENTS), part(t, C_TENTS_N)
+    rise, rise_meta, fall, fall_meta = part(t, C_RISE), part(t, C_RISE_META), part(t, C_FALL), part(t, C_FALL_META)
+    z, scal = part(t, C_Z)[0], part(t, C_SCAL)[0]
+    n, h = int(scal[0]), scal[1]
+    s0 = s1 = 0.0
+    cell = np.empty(14, dtype=np.int64)    # crossing points: at most one rising, one falling per set
+    frac = np.empty(14)
+    count = 0
+    prev = False
+    for j in range(7):
+        c = cuts[j]
+        if c <= 0.0:
+            prev = False
+            continue
+        a, b = _sums_at(sums, 4 * j, int(sums_n[0, j]), c)
+        s0 += a
+        s1 += b
+        if prev:
+            ct = c if c < cuts[j - 1] else cuts[j - 1]
+            a, b = _sums_at(tents, 4 * (j - 1), int(tents_n[0, j - 1]), ct)
+            s0 -= a
+            s1 -= b
+        prev = True
+        if j > 0:
+            r, length, base = rise[j], int(rise_meta[j, 0]), int(rise_meta[j, 1])
+            i = bisect_left(r, length, c)
+            if 0 < i < length:
+                cell[count], frac[count] = base + i - 1, (c - r[i - 1]) / (r[i] - r[i - 1])
+                count += 1
+        if j < 6:
+            f, length, top = fall[j], int(fall_meta[j, 0]), int(fall_meta[j, 1])
+            i = bisect_left(f, length, c)
+            if 0 < i < length:
+                cell[count], frac[count] = top - i, (c - f[i]) / (f[i - 1] - f[i])
+                count += 1
+    if s0 <= 0.0:
+        return 0.0
+    a_first, a_last = cuts[0], cuts[6]
+    area = h * (s0 - 0.5 * (a_first + a_last))
+    moment = (h * (s1 - 0.5 * (z[0] * a_first + z[n - 1] * a_last)) + h * h / 6.0 * (a_first - a_last))
+    for i in range(1, count):              # insertion sort by (cell, fraction), as sorting the pairs
+        k, s = cell[i], frac[i]
+        p = i - 1
+        while p >= 0 and (cell[p] > k or (cell[p] == k and frac[p] > s)):
+            cell[p + 1], frac[p + 1] = cell[p], frac[p]
+            p -= 1
+        cell[p + 1], frac[p + 1] = k, s
+    d_area, d_moment = _insertions(t, cell, frac, count, cuts)
+    area += d_area
+    moment += d_moment
+    return moment / area if area > 0.0 else 0.0
+
+
+@kernel
+def _insertions(t, cell, frac, count, cuts):
+    """Area and moment added by inserting crossing points (sorted by cell, then fraction)."""
+    cells, cells_n, z, h = part(t, C_CELLS), part(t, C_CELLS_N)[0], part(t, C_Z)[0], part(t, C_SCAL)[0, 1]
+    d_area = d_moment = 0.0
+    last_cell = -1
+    left_s = left_v = 0.0
+    for p in range(count):
+        k, s = cell[p], frac[p]
+        ak = ak1 = ac = 0.0
+        for r in range(3 * k, 3 * k + int(cells_n[k])):
+            c = cuts[int(cells[r, 0])]
+            if c > 0.0:
+                ta, tb = cells[r, 1], cells[r, 2]
+                ak = max(ak, min(c, ta))
+                ak1 = max(ak1, min(c, tb))
+                ac = max(ac, min(c, ta + (tb - ta) * s))
+        if k != last_cell:
+            left_s, left_v = 0.0, ak
+        width = 1.0 - left_s
+        if width > 0.0:
+            delta = ac - (left_v + (ak1 - left_v) * (s - left_s) / width)
+            part_area = 0.5 * h * width * delta
+            d_area += part_area
+            d_moment += part_area * (3.0 * z[k] + h * (left_s + s + 1.0)) / 3.0
+        last_cell, left_s, left_v = k, s, ac
+    return d_area, d_moment

@@ -42,6 +42,8 @@ from typing import Callable, Tuple
 
 import numpy as np
 
+from vuf_msgs_py.jit import kernel
+
 from .fuzzy import MamdaniSystem, Rule, Trapezoidal, Triangular, Variable
 
 P_OVER_Q = 5.0 / 3.0
@@ -66,27 +68,36 @@ def k_sw_system() -> MamdaniSystem:
 
 
 @lru_cache(maxsize=1)
-def k_sw_rate() -> Callable[[float, float], float]:
-    """Bilinear interpolation of `k_sw_system` on a 41 x 41 table; inputs are clipped."""
+def k_sw_table() -> np.ndarray:
+    """`k_sw_system` on a 41 x 41 grid (s_abs in [0, 1] by s_sdot in [-1, 1]), its last row and
+    column repeated so that an input at the top needs no special case."""
     a = np.linspace(0.0, 1.0, _TABLE_N)
     b = np.linspace(-1.0, 1.0, _TABLE_N)
     aa, bb = np.meshgrid(a, b, indexing="ij")
     table = k_sw_system().evaluate(s_abs=aa, s_sdot=bb)["rate"]
-    rows = [list(r) + [r[-1]] for r in table.tolist()]
-    rows.append(rows[-1])
+    table = np.concatenate([table, table[:, -1:]], axis=1)
+    return np.ascontiguousarray(np.concatenate([table, table[-1:]], axis=0))
+
+
+@kernel
+def k_sw_rate_kernel(rows, x1, x2):
+    """Bilinear interpolation of the table; inputs are clipped (NaN raises, as int(NaN) does)."""
     n1 = _TABLE_N - 1
+    p = (0.0 if x1 < 0.0 else (1.0 if x1 > 1.0 else x1)) * n1
+    q = ((-1.0 if x2 < -1.0 else (1.0 if x2 > 1.0 else x2)) + 1.0) * 0.5 * n1
+    if not (p == p and q == q):
+        raise ValueError("K_sw fuzzy input is NaN")
+    i, j = int(p), int(q)
+    s, t = p - i, q - j
+    lo = rows[i, j] + (rows[i + 1, j] - rows[i, j]) * s
+    hi = rows[i, j + 1] + (rows[i + 1, j + 1] - rows[i, j + 1]) * s
+    return lo + (hi - lo) * t
 
-    def rate(x1: float, x2: float) -> float:
-        p = (0.0 if x1 < 0.0 else (1.0 if x1 > 1.0 else x1)) * n1
-        q = ((-1.0 if x2 < -1.0 else (1.0 if x2 > 1.0 else x2)) + 1.0) * 0.5 * n1
-        i, j = int(p), int(q)
-        s, t = p - i, q - j
-        r0, r1 = rows[i], rows[i + 1]
-        lo = r0[j] + (r1[j] - r0[j]) * s
-        hi = r0[j + 1] + (r1[j + 1] - r0[j + 1]) * s
-        return lo + (hi - lo) * t
 
-    return rate
+def k_sw_rate() -> Callable[[float, float], float]:
+    """Bilinear interpolation of `k_sw_system` on a 41 x 41 table; inputs are clipped."""
+    rows = k_sw_table()
+    return lambda x1, x2: k_sw_rate_kernel(rows, float(x1), float(x2))
 
 
 @dataclass(frozen=True)
@@ -126,37 +137,44 @@ def ftsmc_update(sigma: float, k_sw: float, s_prev: float, started: bool, touche
     command is capped at the approach speed.  While the command is saturated in the error's
     direction sigma does not integrate (conditional integration).
     """
+    p = params
+    return ftsmc_kernel(sigma, k_sw, s_prev, started, touched, delta_x, f, f_r, f_r_dot, dt, k_sw_table(),
+                        p.ftsmc_beta, p.contact_force, p.ftsmc_int_band, p.ftsmc_sigma_max, p.ftsmc_k_max,
+                        p.ftsmc_k_rate, p.ftsmc_s_scale, p.ftsmc_sdot_scale, p.ftsmc_e_eps, p.ftsmc_phi,
+                        p.ftsmc_k1, p.ftsmc_xe_dot_hat, p.ftsmc_k_e_hat, p.ftsmc_v_max, p.ftsmc_v_approach,
+                        p.delta_x_limit)
+
+
+@kernel
+def ftsmc_kernel(sigma, k_sw, s_prev, started, touched, delta_x, f, f_r, f_r_dot, dt, rate_table, beta,
+                 contact_force, int_band, sigma_max, k_max, k_rate, s_scale, sdot_scale, e_eps, phi, k1,
+                 xe_dot_hat, k_e_hat, v_max, v_approach, limit):
+    """`ftsmc_update` on scalars (the ftsmc_* parameters without their prefix) and the K_sw table."""
     e = f_r - f
     ae = abs(e)
-    beta = params.ftsmc_beta
-    in_contact = f > params.contact_force
-    integrating = in_contact and (touched or ae <= params.ftsmc_int_band * abs(f_r))
+    in_contact = f > contact_force
+    integrating = in_contact and (touched or ae <= int_band * abs(f_r))
     if integrating:
         sigma += e * dt
     else:
         sigma = 0.0
-    lim = params.ftsmc_sigma_max
-    sigma = -lim if sigma < -lim else (lim if sigma > lim else sigma)
+    sigma = -sigma_max if sigma < -sigma_max else (sigma_max if sigma > sigma_max else sigma)
     s = sigma + math.copysign(ae ** P_OVER_Q, e) / beta
     if integrating:
         s_dot = (s - s_prev) / dt if (started and touched) else 0.0
-        k_max = params.ftsmc_k_max
-        k_sw += dt * params.ftsmc_k_rate * k_max * k_sw_rate()(abs(s) / params.ftsmc_s_scale,
-                                                               s * s_dot / params.ftsmc_sdot_scale)
+        k_sw += dt * k_rate * k_max * k_sw_rate_kernel(rate_table, abs(s) / s_scale, s * s_dot / sdot_scale)
         k_sw = 0.0 if k_sw < 0.0 else (k_max if k_sw > k_max else k_sw)
-    eps = params.ftsmc_e_eps
-    gain = (ae if ae > eps else eps) ** (1.0 - P_OVER_Q)
-    ratio = s / params.ftsmc_phi
+    gain = (ae if ae > e_eps else e_eps) ** (1.0 - P_OVER_Q)
+    ratio = s / phi
     sat = -1.0 if ratio < -1.0 else (1.0 if ratio > 1.0 else ratio)
-    edot_star = -(beta / P_OVER_Q) * gain * (e + params.ftsmc_k1 * s + k_sw * sat)
-    v = params.ftsmc_xe_dot_hat + (f_r_dot - edot_star) / params.ftsmc_k_e_hat
-    v_max = params.ftsmc_v_max if in_contact else min(params.ftsmc_v_max, params.ftsmc_v_approach)
+    edot_star = -(beta / P_OVER_Q) * gain * (e + k1 * s + k_sw * sat)
+    v = xe_dot_hat + (f_r_dot - edot_star) / k_e_hat
+    v_max = v_max if in_contact else (v_approach if v_approach < v_max else v_max)
     if v > v_max or v < -v_max:
         v = math.copysign(v_max, v)
         if integrating and (v > 0.0) == (e > 0.0):
             sigma -= e * dt                 # conditional integration: no windup while saturated
     x = delta_x + dt * v
-    limit = params.delta_x_limit
     if x > limit or x < -limit:
         x, v = math.copysign(limit, x), 0.0
     return sigma, k_sw, s, x, v, e, edot_star, integrating

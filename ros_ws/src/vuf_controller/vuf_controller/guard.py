@@ -34,7 +34,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Tuple
 
+from vuf_msgs_py.jit import kernel
+
 _TOL = 1e-9
+MODES = ("off", "monitor", "enforce")   # guard_kernel's mode codes 0, 1, 2
+
+
+@kernel
+def _max(a, b):
+    """Python's max(a, b) (NaN handling included): b only if b > a."""
+    return b if b > a else a
+
+
+@kernel
+def _min(a, b):
+    """Python's min(a, b): b only if b < a."""
+    return b if b < a else a
 
 
 @dataclass(frozen=True)
@@ -52,6 +67,7 @@ class GuardOutput:
     feasible: bool   # the applied (d, k) satisfy (1) and (2)
 
 
+@kernel
 def satisfied(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt: float) -> bool:
     """Conditions (1) and (2) for the step (d0, k0) -> (d, k)."""
     scale = 1.0 + abs(k) + psi * abs(d) + abs(k0) + psi * abs(d0)
@@ -59,13 +75,14 @@ def satisfied(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt
     return d >= psi * m - _TOL * (1.0 + psi * m) and rate_ok
 
 
+@kernel
 def project(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt: float,
             d_min: float, d_max: float, k_max: float) -> Tuple[float, float]:
     """Nearest-feasible (d, k) for the step from (d0, k0): half-plane projection, then bounds."""
-    d_lo = max(psi * m, d_min)
+    d_lo = _max(psi * m, d_min)
     a = 1.0 - 2.0 * psi * dt
     b = k0 + psi * d0
-    d = min(max(d, d_lo), d_max)
+    d = _min(_max(d, d_lo), d_max)
     if a * k + psi * d > b:
         lam = (a * k + psi * d - b) / (a * a + psi * psi)
         k, d = k - lam * a, d - lam * psi
@@ -75,16 +92,17 @@ def project(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt: 
     if k < 0.0:
         k = 0.0
         if psi * d > b:
-            d = max(b / psi, d_lo)
-    return d, min(k, k_max)
+            d = _max(b / psi, d_lo)
+    return d, _min(k, k_max)
 
 
+@kernel
 def rate_limit(d0: float, k0: float, d: float, k: float, m: float, psi: float, dt: float,
                d_min: float, d_max: float, k_max: float) -> Tuple[float, float]:
     """(d, k) for the step from (d0, k0): the proposal, its increases scaled back to meet (2)."""
-    d_lo = max(psi * m, d_min)
-    d = min(max(d, d_lo), d_max)
-    k = min(max(k, 0.0), k_max)
+    d_lo = _max(psi * m, d_min)
+    d = _min(_max(d, d_lo), d_max)
+    k = _min(_max(k, 0.0), k_max)
     a = 1.0 - 2.0 * psi * dt
     c_k = a * (k - k0)
     c_d = psi * (d - d0)
@@ -104,15 +122,21 @@ def rate_limit(d0: float, k0: float, d: float, k: float, m: float, psi: float, d
 
 def guard_update(d0: float, k0: float, d: float, k: float, mode: str, m: float, psi: float,
                  dt: float, d_min: float, d_max: float, k_max: float) -> Tuple[float, float, bool, bool]:
-    """Kernel of `step`: (d, k, violated, feasible)."""
-    if mode == "off":
+    """Kernel of `step`: (d, k, violated, feasible); mode one of `MODES`."""
+    return guard_kernel(d0, k0, d, k, MODES.index(mode), m, psi, dt, d_min, d_max, k_max)
+
+
+@kernel
+def guard_kernel(d0, k0, d, k, mode, m, psi, dt, d_min, d_max, k_max):
+    """`guard_update` with the mode's code (0 off, 1 monitor, 2 enforce)."""
+    if mode == 0:
         return d, k, False, True
     # `satisfied`, inlined: this runs every control period
     scale = 1.0 + abs(k) + psi * abs(d) + abs(k0) + psi * abs(d0)
     if d >= psi * m - _TOL * (1.0 + psi * m) and \
             (1.0 - 2.0 * psi * dt) * k + psi * d <= k0 + psi * d0 + _TOL * scale:
         return d, k, False, True
-    if mode == "monitor":
+    if mode == 1:
         return d, k, True, False
     dp, kp = rate_limit(d0, k0, d, k, m, psi, dt, d_min, d_max, k_max)
     if satisfied(d0, k0, dp, kp, m, psi, dt):

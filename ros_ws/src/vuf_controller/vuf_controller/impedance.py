@@ -4,13 +4,15 @@
 
 ddx > 0 presses further into the surface (+x); u = f_r for constant impedance, u = k_a f_r
 with MRAC.  Discretised by backward Euler (unconditionally stable for any d, k >= 0, and the
-steady states are exact: d * ddx' = u - f for k = 0).
+steady states are exact: d * ddx' = u - f for k = 0).  The updates are numba kernels.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from typing import Tuple
+
+from vuf_msgs_py.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -27,6 +29,7 @@ class ImpedanceInputs:
     k: float
 
 
+@kernel
 def impedance_update(delta_x: float, delta_xd: float, u: float, f: float, m: float, d: float,
                      k: float, dt: float, limit: float) -> Tuple[float, float]:
     """One backward-Euler step of Eq. 30; |delta_x| is held within `limit`."""
@@ -47,6 +50,7 @@ def step(state: ImpedanceState, inputs: ImpedanceInputs, params, dt: float) -> T
     return new, new
 
 
+@kernel
 def derivative_update(f: float, f_filt: float, tau: float, dt: float) -> Tuple[float, float]:
     """Filtered derivative s / (tau s + 1): returns (new low-pass state z, df/dt estimate).
 

@@ -41,6 +41,8 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
+from vuf_msgs_py.jit import kernel
+
 C_ERROR = 2.0  # c of Eq. 18, e_d = e' + c e
 
 
@@ -77,6 +79,7 @@ class MracOutput:
     e_d: float
 
 
+@kernel
 def reference_model(y_m: float, y_m_dot: float, r: float, zeta: float, omega_m: float,
                     dt: float) -> Tuple[float, float]:
     """One backward-Euler step of y_m'' + 2 zeta omega_m y_m' + omega_m^2 y_m = omega_m^2 r."""
@@ -85,6 +88,7 @@ def reference_model(y_m: float, y_m_dot: float, r: float, zeta: float, omega_m: 
     return y_m + dt * v, v
 
 
+@kernel
 def mrac_update(y_m: float, y_m_dot: float, k_a: float, y: float, y_dot: float, r: float,
                 active: bool, gamma: float, epsilon: float, zeta: float, omega_m: float,
                 k_a_min: float, k_a_max: float, leak_tau: float,

@@ -17,7 +17,7 @@ for that sample).
 from __future__ import annotations
 
 import math
-from dataclasses import fields, replace
+from dataclasses import replace
 from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
@@ -30,10 +30,6 @@ from .params import ControllerParams
 
 _FT_AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 _EYE = np.eye(3)
-
-
-# ControllerOutput.values() builds the same dict with dataclasses.asdict, ~55 us a step here
-_OUTPUT_FIELDS = tuple(f.name for f in fields(strategies.ControllerOutput) if f.name != "strategy")
 
 
 def _screen_rotation(R: np.ndarray) -> str:
@@ -134,7 +130,7 @@ class ImpedanceStage:
             self.state, out = strategies.step(self.state, inputs, self.params, dt)
         except (ArithmeticError, ValueError):  # a corrupted state (ftsmc's table lookup raises on NaN)
             return self._numerical_fault(t)
-        values = {name: float(getattr(out, name)) for name in _OUTPUT_FIELDS}
+        values = out.values()
         strategy_id = STRATEGY_IDS.get(out.strategy, STRATEGY_IDS[self.params.strategy])
         values.update(t=t, strategy_id=float(strategy_id), stale=0.0, dropped=float(guard.dropped), **self._ft_values)
         if reason:
