@@ -3,10 +3,12 @@
 Runs the default `vuf_mraic` controller in closed loop on a 1-D plant (the paper's incline as the
 tool sees it: k_e = 320 N/m, surface approaching at 1.8/350 m/s, f_r = 5 N, dt = 2 ms, 25 s,
 the tool starting 5 mm short) and times every `strategies.step` call (FC1 + two FC2 + MRAC +
-impedance filter + guard + bookkeeping).  Then, on steps sampled from the same run, it does the
-same fuzzy inference with skfuzzy.control's ControlSystemSimulation (two FC1 channels and FC2
-with both consequents, same sets, rules and 1001-point grid; FC2 normalised by alpha and beta
-exactly as ours) and compares times and outputs.  Targets (DESIGN §10): median <= 25 us and
+impedance filter + guard + the state and output objects), and, replaying the same steps, the
+compiled kernel alone (`controller_kernel.step_kernel`: what is left is the Python wrapper).
+Then, on steps sampled from the same run, it does the same fuzzy inference with
+skfuzzy.control's ControlSystemSimulation (two FC1 channels and FC2 with both consequents, same
+sets, rules and 1001-point grid; FC2 normalised by alpha and beta exactly as ours) and compares
+times and outputs.  Targets (DESIGN §10, issue 14): median <= 5 us, wrapper included, and
 >= 2000x faster than skfuzzy, ratio from the same run.
 
     python bench/bench_controller.py [--samples 100] [--profile]
@@ -27,6 +29,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "vuf_controller"))
 
+from vuf_controller import controller_kernel, strategies  # noqa: E402
 from vuf_controller.params import ControllerParams  # noqa: E402
 from vuf_controller.rulebase import load_rule_base  # noqa: E402
 from vuf_controller.strategies import ControllerInputs, initial_state, step  # noqa: E402
@@ -53,6 +56,22 @@ def closed_loop(params: ControllerParams):
         outputs.append(out)
         x = x_r + out.delta_x
     return times, inputs, outputs
+
+
+def kernel_alone(params: ControllerParams, inputs, outputs):
+    """The kernel's own time per step, replaying the run: step i reads the buffer step i-1 wrote
+    (a state and its output share one buffer)."""
+    strategies.prepare(params)
+    tab, kernel = strategies._tab, controller_kernel.step_kernel
+    buf = np.empty(controller_kernel.NBUF)
+    clock = time.perf_counter
+    times = []
+    for i in range(1, len(inputs)):
+        prev, f = outputs[i - 1]._buf, inputs[i].f
+        t0 = clock()
+        kernel(prev, buf, tab, f, params.f_r, 0.0, DT)
+        times.append(clock() - t0)
+    return times
 
 
 def skfuzzy_same_inference(params: ControllerParams, outputs, picks):
@@ -90,6 +109,7 @@ def main() -> None:
         run_times, inputs, outputs = closed_loop(params)
         times.extend(run_times)
     step_us = np.array(times) * 1e6
+    kernel_us = np.array(kernel_alone(params, inputs, outputs)) * 1e6
     picks = np.linspace(0, len(outputs) - 1, args.samples).astype(int)
     sk_times, diff = skfuzzy_same_inference(params, outputs, picks)
     sk_us = statistics.median(sk_times) * 1e6
@@ -111,12 +131,14 @@ def main() -> None:
         "step_p90_us": round(float(np.percentile(step_us, 90)), 2),
         "step_mean_us": round(float(step_us.mean()), 2),
         "steps_timed": int(step_us.size),
+        "kernel_median_us": round(float(np.median(kernel_us)), 2),
+        "kernel_p90_us": round(float(np.percentile(kernel_us, 90)), 2),
         "skfuzzy_median_us": round(sk_us, 1),
         "skfuzzy_samples": int(len(sk_times)),
         "speedup": round(sk_us / median_us, 1),
         "max_diff_fraction_of_range": {k: float(f"{v:.3g}") for k, v in diff.items()},
         "final_force_error_N": round(5.0 - float(np.mean([o.f for o in outputs[-2500:]])), 6),
-        "target_step_us": 25.0,
+        "target_step_us": 5.0,
         "target_speedup": 2000.0,
         "python": platform.python_version(),
         "numpy": np.__version__,

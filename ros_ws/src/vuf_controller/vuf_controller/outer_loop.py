@@ -21,6 +21,7 @@ from dataclasses import replace
 from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
+from vuf_msgs_py.jit import kernel
 from vuf_msgs_py.state_layout import IMPEDANCE_STATE_LABELS, STRATEGY_IDS
 
 from . import ft_compensation as ft
@@ -32,22 +33,44 @@ _FT_AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 _EYE = np.eye(3)
 
 
+@kernel
+def rotation_code(R):
+    """0: R has a non-finite entry; 1: not orthonormal (R R^T = I within np.allclose's
+    atol = 1e-6, rtol = 1e-5) with det +1; 2: a proper rotation."""
+    for i in range(3):
+        for j in range(3):
+            if math.isinf(R[i, j]) or math.isnan(R[i, j]):
+                return 0
+    for i in range(3):
+        for j in range(3):
+            target = 1.0 if i == j else 0.0
+            if not abs(R[i, 0] * R[j, 0] + R[i, 1] * R[j, 1] + R[i, 2] * R[j, 2] - target) <= 1e-6 + 1e-5 * target:
+                return 1
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    return 1 if det < 0.0 else 2
+
+
 def _screen_rotation(R: np.ndarray) -> str:
-    """Why the tool rotation cannot be used ("" = it can): a finite proper rotation (3, 3)."""
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+    """Why the tool rotation cannot be used ("" = it can): a finite proper rotation (3, 3).
+    (A kernel: numpy's allclose and det cost ~40 us a sample on a 3 x 3.)"""
+    code = rotation_code(R) if R.shape == (3, 3) else 0
+    if code == 0:
         return f"bad tool rotation {R.tolist()}: expected a finite 3x3 matrix"
-    if not np.allclose(R @ R.T, _EYE, atol=1e-6) or np.linalg.det(R) < 0.0:
+    if code == 1:
         return "bad tool rotation: not orthonormal with det +1 (a non-unit /ee_pose quaternion?)"
     return ""
 
 
+_FT_NAMES = ("f_measured", "ft_zeroing", "ft_zeroings",
+             *(name for a in _FT_AXES for name in (f"ft_bias_{a}", f"ft_weight_{a}")))
+
+
 def _ft_values(out: ft.FtOutput, f_measured: float, zeroings: int) -> Dict[str, float]:
     """The F/T labels of /impedance/state from one compensation step."""
-    values = {"f_measured": float(f_measured), "ft_zeroing": float(out.zeroing), "ft_zeroings": float(zeroings)}
-    for i, axis in enumerate(_FT_AXES):
-        values[f"ft_bias_{axis}"] = float(out.bias[i])
-        values[f"ft_weight_{axis}"] = float(out.weight[i])
-    return values
+    b, w = out.bias.tolist(), out.weight.tolist()
+    return dict(zip(_FT_NAMES, (float(f_measured), float(out.zeroing), float(zeroings), b[0], w[0], b[1], w[1],
+                                b[2], w[2], b[3], w[3], b[4], w[4], b[5], w[5])))
 
 
 def _rest_values(params: ControllerParams) -> Dict[str, float]:
