@@ -2,14 +2,16 @@
 changes, the output fields the node publishes, and nothing non-finite out."""
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 from dataclasses import fields, replace
 
 import numpy as np
 import pytest
 
 from vuf_controller.params import ControllerParams
-from vuf_controller.strategies import ControllerInputs, ControllerOutput, initial_state, step
+from vuf_controller.strategies import ControllerInputs, ControllerOutput, ControllerState, initial_state, step
 from vuf_msgs_py.state_layout import FT_STATE_LABELS, IMPEDANCE_STATE_LABELS
 
 DT = 0.002
@@ -41,6 +43,26 @@ def test_output_has_every_published_field():
     _, outputs = _run(lambda i: ControllerParams(), 50)
     values = outputs[-1].values()
     assert set(REQUIRED) <= set(values) and all(math.isfinite(v) for v in values.values())
+
+
+def test_state_and_output_behave_as_their_dataclasses():
+    """`step` returns thin views of the kernel's buffer: equal to the plain dataclasses with the
+    same values, same field types, replace/copy/pickle give plain ones, and stepping from a
+    plain copy of a state continues exactly as from the view."""
+    params = ControllerParams()
+    state, outputs = _run(lambda i: params, 300)
+    out = outputs[-1]
+    plain = ControllerOutput(**{f.name: getattr(out, f.name) for f in fields(ControllerOutput)})
+    assert out == plain and plain == out and out.values() == plain.values()
+    assert isinstance(out.guard_violations, int) and isinstance(out.guard_active, bool)
+    assert isinstance(out.delta_x, float) and out.strategy == "vuf_mraic"
+    moved = replace(state, delta_x=0.01)
+    assert type(moved) is ControllerState and moved.delta_x == 0.01 and moved.k_a == state.k_a
+    assert pickle.loads(pickle.dumps(state)) == state and copy.copy(out) == out
+    plain_state = ControllerState(**{f.name: getattr(state, f.name) for f in fields(ControllerState)})
+    assert plain_state == state
+    inputs = ControllerInputs(4.0)
+    assert step(plain_state, inputs, params, DT) == step(state, inputs, params, DT)
 
 
 @pytest.mark.parametrize("first,second", [("vuf_mraic", "constant"), ("constant", "vuf_mraic"),

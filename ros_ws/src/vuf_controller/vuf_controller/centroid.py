@@ -22,19 +22,18 @@ set vertex and a second active set, or in the cell of an overlap kink) take the 
 case.  In a closed-loop run they are ~5 % of the steps, almost all at the noise-free steady
 state, where cuts of 1e-12 sit next to a vertex.  Fast and general paths agree to ~1e-14.
 
-The class builds the tables once (numpy); `table()` packs them into one float64 array (`pack`,
-parts read back with `part`) and `centroid` is the numba kernel that evaluates them.
+The class builds the tables once (numpy); `table()` packs them into one float64 array (`packed.pack`,
+parts read back with `packed.part`) and `centroid` is the numba kernel that evaluates them.
 """
 from __future__ import annotations
 
-from bisect import bisect_left
 from typing import List, Sequence, Tuple
 
 import numpy as np
-
 from vuf_msgs_py.jit import kernel
 
 from .fuzzy import augmented_integrals, seven_sets
+from .packed import pack, part
 
 HALF_WIDTH = 3.0  # normalised output universe [-3, 3] (V_init of Eq. 25)
 _MARGIN = 1e-9
@@ -176,24 +175,6 @@ class SevenSetCentroid:
         return self._table
 
 
-def pack(parts: Sequence[np.ndarray]) -> np.ndarray:
-    """One float64 array: a header of (offset, rows, cols) per part, then each part, C order."""
-    parts = [np.atleast_2d(np.asarray(p, dtype=float)) for p in parts]
-    header = np.zeros(3 * len(parts))
-    offset = header.size
-    for i, p in enumerate(parts):
-        header[3 * i:3 * i + 3] = offset, p.shape[0], p.shape[1]
-        offset += p.size
-    return np.concatenate([header] + [p.ravel() for p in parts])
-
-
-@kernel
-def part(t, i):
-    """Part i of a `pack`ed array, as its 2-D view."""
-    o, r, c = int(t[3 * i]), int(t[3 * i + 1]), int(t[3 * i + 2])
-    return t[o:o + r * c].reshape(r, c)
-
-
 # parts of the packed centroid tables (order of `_centroid_table`)
 (C_ISO_EDGES, C_ISO_COEF, C_ISO_N, C_OV_EDGES, C_OV_COEF, C_OV_N, C_OV_FULL, C_THR, C_MID, C_Z, C_SCAL,
  C_SUMS, C_SUMS_N, C_TENTS, C_TENTS_N, C_RISE, C_RISE_META, C_FALL, C_FALL_META, C_CELLS, C_CELLS_N) = range(21)
@@ -266,13 +247,18 @@ def _cubic(coef, r, c):
 
 @kernel
 def centroid(t, cuts):
-    """The shortcut path (module docstring) on packed tables t; `generic` where it does not hold."""
-    iso_e, iso_c, iso_n = part(t, C_ISO_EDGES), part(t, C_ISO_COEF), part(t, C_ISO_N)
-    ov_e, ov_c, ov_n, ov_full = part(t, C_OV_EDGES), part(t, C_OV_COEF), part(t, C_OV_N), part(t, C_OV_FULL)
+    """The shortcut path (module docstring) on packed tables t; `generic` where it does not hold
+    (called from one place: each call site would be compiled in again)."""
+    if _shortcut_holds(t, cuts):
+        return _shortcut(t, cuts)
+    return generic(t, cuts)
+
+
+@kernel
+def _shortcut_holds(t, cuts):
+    """False where a crossing point may sit in a cell with a set vertex or an overlap kink."""
     thr, mid_cell, z, scal = part(t, C_THR), part(t, C_MID), part(t, C_Z)[0], part(t, C_SCAL)[0]
     h, inv_h, z0 = scal[1], scal[2], scal[3]
-    le, lo_w = iso_e.shape[1], ov_e.shape[1]
-    area = moment = 0.0
     prev_j = -2
     ca = 0.0
     for j in range(7):
@@ -281,39 +267,60 @@ def centroid(t, cuts):
             continue
         if c < thr[3, j] or c > thr[2, j]:   # a crossing may sit in a vertex cell
             if c < thr[0, j] and ((j > 0 and cuts[j - 1] > 0.0) or (j > 1 and cuts[j - 2] > 0.0)):
-                return generic(t, cuts)
+                return False
             if c < thr[1, j] and ((j < 6 and cuts[j + 1] > 0.0) or (j < 5 and cuts[j + 2] > 0.0)):
-                return generic(t, cuts)
+                return False
             if c > thr[2, j] and (cuts[j - 1] > 0.0 or cuts[j + 1] > 0.0):
-                return generic(t, cuts)
+                return False
+        if prev_j == j - 1:
+            m = j - 1
+            left = j - 4.0
+            ct = ca if ca < c else c
+            if ct < 0.5 and ca < c and (c - ca < h or 1.0 - 2.0 * ca < h):
+                k = int((left + ca - z0) * inv_h)   # cell of the overlap kink
+                if left + c < z[k + 1] or left + 1.0 - ca < z[k + 1]:
+                    return False
+            elif ct < 0.5 and c < ca and (ca - c < h or 1.0 - 2.0 * c < h):
+                k = int((left + 1.0 - c - z0) * inv_h)
+                if left + 1.0 - ca > z[k] or left + c > z[k]:
+                    return False
+            elif ct >= 0.5 and (ca - 0.5 < h or c - 0.5 < h):
+                if left + 1.0 - ca > mid_cell[m, 0] or left + c < mid_cell[m, 1]:
+                    return False
+        prev_j = j
+        ca = c
+    return True
+
+
+@kernel
+def _shortcut(t, cuts):
+    """Isolated-set cubics less the overlap cubics (module docstring), where `_shortcut_holds`."""
+    iso_e, iso_c, iso_n = part(t, C_ISO_EDGES), part(t, C_ISO_COEF), part(t, C_ISO_N)
+    ov_e, ov_c, ov_n, ov_full = part(t, C_OV_EDGES), part(t, C_OV_COEF), part(t, C_OV_N), part(t, C_OV_FULL)
+    le, lo_w = iso_e.shape[1], ov_e.shape[1]
+    area = moment = 0.0
+    prev_j = -2
+    ca = 0.0
+    for j in range(7):
+        c = cuts[j]
+        if c <= 0.0:
+            continue
         da, dm = _cubic(iso_c, j * le + bisect_left(iso_e[j], int(iso_n[0, j]), c) - 1, c)
         area += da
         moment += dm
         if prev_j == j - 1:
             # overlap of sets j-1 (cut ca, falling) and j (cut c, rising) on [left, left + 1]
             m = j - 1
-            left = j - 4.0
             if ca < c:
                 ct = ca
                 s = 0
-                if ct < 0.5 and (c - ca < h or 1.0 - 2.0 * ca < h):
-                    k = int((left + ca - z0) * inv_h)   # cell of the overlap kink
-                    if left + c < z[k + 1] or left + 1.0 - ca < z[k + 1]:
-                        return generic(t, cuts)
             elif c < ca:
                 ct = c
                 s = 1
-                if ct < 0.5 and (ca - c < h or 1.0 - 2.0 * c < h):
-                    k = int((left + 1.0 - c - z0) * inv_h)
-                    if left + 1.0 - ca > z[k] or left + c > z[k]:
-                        return generic(t, cuts)
             else:
                 ct = c
                 s = 2
             if ct >= 0.5:
-                if ca - 0.5 < h or c - 0.5 < h:
-                    if left + 1.0 - ca > mid_cell[m, 0] or left + c < mid_cell[m, 1]:
-                        return generic(t, cuts)
                 area -= ov_full[m, 0]
                 moment -= ov_full[m, 1]
             else:

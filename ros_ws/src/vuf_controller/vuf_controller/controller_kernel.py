@@ -6,7 +6,7 @@ Layouts (one float64 array each, built once per params object by `strategies.pre
   (`OUTPUT_FIELDS`, `NS + i`), bools and ints as 0/1 and exact integers, strategies as their
   `vuf_msgs_py.state_layout.STRATEGY_IDS` (-1: none of them), then scratch (`W_STATE`): the
   kernel allocates nothing on its common path;
-* the table (`centroid.pack`): the parameters (`PARAM_FIELDS`, `P_*`, choices as codes), the
+* the table (`packed.pack`): the parameters (`PARAM_FIELDS`, `P_*`, choices as codes), the
   FC1 table, the K_sw table and the packed FC2 table (`T_*` parts).
 
 `step_kernel(prev, buf, tab, f, f_r, f_r_dot, dt)` reads the state from `prev`, writes the new
@@ -20,7 +20,7 @@ import math
 import numpy as np
 from vuf_msgs_py.jit import kernel
 
-from .centroid import part
+from .packed import part
 from .ftsmc import ftsmc_kernel
 from .guard import guard_kernel
 from .impedance import derivative_update, impedance_update

@@ -32,7 +32,7 @@ import numpy as np
 from vuf_msgs_py.state_layout import STRATEGY_IDS
 
 from . import controller_kernel as ck
-from .centroid import pack
+from .packed import pack
 from .ftsmc import k_sw_table
 from .guard import MODES as GUARD_MODES
 from .params import ControllerParams
@@ -135,25 +135,30 @@ def _view_class(base, offset: int):
     """A subclass of `base` whose fields read a step buffer from `offset` (`_buf`).  Calling it
     (dataclasses.replace does) makes a plain `base` from the values given."""
     kinds = {"float": float, "bool": bool, "int": int, "str": None}
+    names = tuple(f.name for f in fields(base))
     namespace = {"__slots__": ("_buf",), "__new__": lambda cls, *a, **kw: base(*a, **kw),
+                 "__reduce__": lambda self: (base, tuple(getattr(self, n) for n in names)),   # copy, pickle
                  "__qualname__": base.__qualname__, "__module__": base.__module__}
     for i, f in enumerate(fields(base)):
         namespace[f.name] = _field(offset + i, kinds[str(f.type)])
     return type(base.__name__, (base,), namespace)
 
 
-def _eq(self, other):
-    """Field-wise equality between plain instances and buffer views of the same dataclass."""
-    if not isinstance(other, type(self).__mro__[-2]):
-        return NotImplemented
-    return all(getattr(self, f.name) == getattr(other, f.name) for f in fields(self))
+def _field_equality(base):
+    """__eq__ field by field, between plain instances and buffer views of `base` alike."""
+    names = tuple(f.name for f in fields(base))
+
+    def __eq__(self, other):
+        if not isinstance(other, base):
+            return NotImplemented
+        return tuple(getattr(self, n) for n in names) == tuple(getattr(other, n) for n in names)
+    return __eq__
 
 
-ControllerState.__eq__ = _eq
-ControllerOutput.__eq__ = _eq
+ControllerState.__eq__ = _field_equality(ControllerState)
+ControllerOutput.__eq__ = _field_equality(ControllerOutput)
 _StateView = _view_class(ControllerState, 0)
 _OutputView = _view_class(ControllerOutput, ck.NS)
-_StateView.__eq__ = _OutputView.__eq__ = _eq
 _NEW = object.__new__
 _EMPTY = np.empty
 _KERNEL = ck.step_kernel

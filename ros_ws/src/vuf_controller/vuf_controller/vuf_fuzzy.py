@@ -23,8 +23,9 @@ from typing import Tuple
 import numpy as np
 from vuf_msgs_py.jit import kernel
 
-from .centroid import C_PARTS, SevenSetCentroid, centroid, pack, part
+from .centroid import C_PARTS, SevenSetCentroid, centroid
 from .fuzzy import DEFAULT_GRID_POINTS, Gaussian, MamdaniSystem, Rule, Variable, seven_sets
+from .packed import pack, part
 from .rulebase import RuleBase, load_rule_base
 
 FC1_INPUT_MAX = 6.0
@@ -138,10 +139,18 @@ def fc2_evaluate(t, work, e, ec, alpha, beta1, beta2):
     w1 = t0 if t0 < u else u        # cell (e = i,   ec = j+1)
     w2 = tt if tt < u0 else u0      # cell (e = i+1, ec = j)
     w3 = tt if tt < u else u        # cell (e = i+1, ec = j+1)
-    dd = centroid(t, _cuts(work[:7], part(t, F2_D_MASK), b, w0, w1, w2, w3))
-    if part(t, F2_MIRROR)[0, b] != 0.0:   # delta_k's cuts are delta_d's mirrored: one centroid
+    # delta_k's cuts mirror delta_d's in most blocks: then one centroid serves both
+    mirror = part(t, F2_MIRROR)[0, b] != 0.0
+    dd = dk = 0.0
+    for out in range(1 if mirror else 2):   # one call site of the centroid, compiled in once
+        cuts = _cuts(work[7 * out:7 * out + 7], part(t, F2_D_MASK if out == 0 else F2_K_MASK), b, w0, w1, w2, w3)
+        value = centroid(t, cuts)
+        if out == 0:
+            dd = value
+        else:
+            dk = value
+    if mirror:
         return beta1 * dd, -beta2 * dd
-    dk = centroid(t, _cuts(work[7:], part(t, F2_K_MASK), b, w0, w1, w2, w3))
     return beta1 * dd, beta2 * dk
 
 
@@ -175,7 +184,8 @@ class Fc2:
         self.centroid = centroid_for(self.grid_points)
         c = self.centroid.table()
         own = pack(_fc2_parts(rule_base))
-        parts = [part(c, i) for i in range(C_PARTS)] + [part(own, i) for i in range(5)]
+        view = getattr(part, "py_func", part)   # the same function as Python: compiles nothing
+        parts = [view(c, i) for i in range(C_PARTS)] + [view(own, i) for i in range(5)]
         self.table = pack(parts)
 
     def __call__(self, e: float, ec: float, alpha: float, beta1: float, beta2: float) -> Tuple[float, float]:
