@@ -4,7 +4,8 @@ Runs the default `vuf_mraic` controller in closed loop on a 1-D plant (the paper
 tool sees it: k_e = 320 N/m, surface approaching at 1.8/350 m/s, f_r = 5 N, dt = 2 ms, 25 s,
 the tool starting 5 mm short) and times every `strategies.step` call (FC1 + two FC2 + MRAC +
 impedance filter + guard + the state and output objects), and, replaying the same steps, the
-compiled kernel alone (`controller_kernel.step_kernel`: what is left is the Python wrapper).
+compiled kernel alone (`controller_kernel.step_kernel`: what is left is the Python wrapper), and
+the same loop through `outer_loop.ImpedanceStage.step` (what the node and the core backend run).
 Then, on steps sampled from the same run, it does the same fuzzy inference with
 skfuzzy.control's ControlSystemSimulation (two FC1 channels and FC2 with both consequents, same
 sets, rules and 1001-point grid; FC2 normalised by alpha and beta exactly as ours) and compares
@@ -29,8 +30,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "vuf_controller"))
 
-from vuf_controller import controller_kernel, strategies  # noqa: E402
+from vuf_controller import strategies  # noqa: E402
+from vuf_controller.outer_loop import ImpedanceStage  # noqa: E402
 from vuf_controller.params import ControllerParams  # noqa: E402
+try:
+    from vuf_controller import controller_kernel  # noqa: E402
+except ImportError:   # the pure-Python step (before issue 14): no kernel to time alone
+    controller_kernel = None
 from vuf_controller.rulebase import load_rule_base  # noqa: E402
 from vuf_controller.strategies import ControllerInputs, initial_state, step  # noqa: E402
 from vuf_skfuzzy_ref import Fc1Control, Fc2Control  # noqa: E402
@@ -58,9 +64,29 @@ def closed_loop(params: ControllerParams):
     return times, inputs, outputs
 
 
+def stage_closed_loop(params: ControllerParams):
+    """The same loop through `ImpedanceStage.step` (screening, F/T compensation, safety, the
+    strategy step), as the node and the core backend run it; times (s) after the start-up zeroing."""
+    stage = ImpedanceStage(params)
+    x_r = X_E0 - GAP
+    x = x_r
+    rotation = np.eye(3)
+    clock = time.perf_counter
+    times = []
+    for i in range(int(round(DURATION / DT))):
+        f = max(0.0, K_E * (x - (X_E0 + V_E * i * DT)))
+        t0 = clock()
+        values = stage.step((i + 1) * DT, f, DT, [f, 0.0, 0.0, 0.0, 0.0, 0.0], rotation)
+        times.append(clock() - t0)
+        x = x_r + values["delta_x"]
+    return times[100:]
+
+
 def kernel_alone(params: ControllerParams, inputs, outputs):
     """The kernel's own time per step, replaying the run: step i reads the buffer step i-1 wrote
     (a state and its output share one buffer)."""
+    if controller_kernel is None:
+        return [float("nan")]
     strategies.prepare(params)
     tab, kernel = strategies._tab, controller_kernel.step_kernel
     buf = np.empty(controller_kernel.NBUF)
@@ -110,6 +136,7 @@ def main() -> None:
         times.extend(run_times)
     step_us = np.array(times) * 1e6
     kernel_us = np.array(kernel_alone(params, inputs, outputs)) * 1e6
+    stage_us = np.array(stage_closed_loop(params)) * 1e6
     picks = np.linspace(0, len(outputs) - 1, args.samples).astype(int)
     sk_times, diff = skfuzzy_same_inference(params, outputs, picks)
     sk_us = statistics.median(sk_times) * 1e6
@@ -133,6 +160,7 @@ def main() -> None:
         "steps_timed": int(step_us.size),
         "kernel_median_us": round(float(np.median(kernel_us)), 2),
         "kernel_p90_us": round(float(np.percentile(kernel_us, 90)), 2),
+        "impedance_stage_median_us": round(float(np.median(stage_us)), 2),
         "skfuzzy_median_us": round(sk_us, 1),
         "skfuzzy_samples": int(len(sk_times)),
         "speedup": round(sk_us / median_us, 1),

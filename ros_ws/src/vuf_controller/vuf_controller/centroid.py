@@ -33,7 +33,7 @@ import numpy as np
 from vuf_msgs_py.jit import kernel
 
 from .fuzzy import augmented_integrals, seven_sets
-from .packed import pack, part
+from .packed import cols, pack, part
 
 HALF_WIDTH = 3.0  # normalised output universe [-3, 3] (V_init of Eq. 25)
 _MARGIN = 1e-9
@@ -239,10 +239,11 @@ def bisect_left(row, count, x):
 
 @kernel
 def _cubic(coef, r, c):
-    """Area and moment of tabulated cubic row r at cut c."""
-    t = (c - coef[r, 0]) * coef[r, 1]
-    return (coef[r, 2] + t * (coef[r, 3] + t * (coef[r, 4] + t * coef[r, 5])),
-            coef[r, 6] + t * (coef[r, 7] + t * (coef[r, 8] + t * coef[r, 9])))
+    """Area and moment of tabulated cubic row r (10 columns) at cut c."""
+    q = 10 * r
+    t = (c - coef[q]) * coef[q + 1]
+    return (coef[q + 2] + t * (coef[q + 3] + t * (coef[q + 4] + t * coef[q + 5])),
+            coef[q + 6] + t * (coef[q + 7] + t * (coef[q + 8] + t * coef[q + 9])))
 
 
 @kernel
@@ -257,7 +258,7 @@ def centroid(t, cuts):
 @kernel
 def _shortcut_holds(t, cuts):
     """False where a crossing point may sit in a cell with a set vertex or an overlap kink."""
-    thr, mid_cell, z, scal = part(t, C_THR), part(t, C_MID), part(t, C_Z)[0], part(t, C_SCAL)[0]
+    thr, mid_cell, z, scal = part(t, C_THR), part(t, C_MID), part(t, C_Z), part(t, C_SCAL)
     h, inv_h, z0 = scal[1], scal[2], scal[3]
     prev_j = -2
     ca = 0.0
@@ -265,12 +266,12 @@ def _shortcut_holds(t, cuts):
         c = cuts[j]
         if c <= 0.0:
             continue
-        if c < thr[3, j] or c > thr[2, j]:   # a crossing may sit in a vertex cell
-            if c < thr[0, j] and ((j > 0 and cuts[j - 1] > 0.0) or (j > 1 and cuts[j - 2] > 0.0)):
+        if c < thr[21 + j] or c > thr[14 + j]:   # a crossing may sit in a vertex cell (rows of 7)
+            if c < thr[j] and ((j > 0 and cuts[j - 1] > 0.0) or (j > 1 and cuts[j - 2] > 0.0)):
                 return False
-            if c < thr[1, j] and ((j < 6 and cuts[j + 1] > 0.0) or (j < 5 and cuts[j + 2] > 0.0)):
+            if c < thr[7 + j] and ((j < 6 and cuts[j + 1] > 0.0) or (j < 5 and cuts[j + 2] > 0.0)):
                 return False
-            if c > thr[2, j] and (cuts[j - 1] > 0.0 or cuts[j + 1] > 0.0):
+            if c > thr[14 + j] and (cuts[j - 1] > 0.0 or cuts[j + 1] > 0.0):
                 return False
         if prev_j == j - 1:
             m = j - 1
@@ -285,7 +286,7 @@ def _shortcut_holds(t, cuts):
                 if left + 1.0 - ca > z[k] or left + c > z[k]:
                     return False
             elif ct >= 0.5 and (ca - 0.5 < h or c - 0.5 < h):
-                if left + 1.0 - ca > mid_cell[m, 0] or left + c < mid_cell[m, 1]:
+                if left + 1.0 - ca > mid_cell[2 * m] or left + c < mid_cell[2 * m + 1]:
                     return False
         prev_j = j
         ca = c
@@ -297,7 +298,7 @@ def _shortcut(t, cuts):
     """Isolated-set cubics less the overlap cubics (module docstring), where `_shortcut_holds`."""
     iso_e, iso_c, iso_n = part(t, C_ISO_EDGES), part(t, C_ISO_COEF), part(t, C_ISO_N)
     ov_e, ov_c, ov_n, ov_full = part(t, C_OV_EDGES), part(t, C_OV_COEF), part(t, C_OV_N), part(t, C_OV_FULL)
-    le, lo_w = iso_e.shape[1], ov_e.shape[1]
+    le, lo_w = cols(t, C_ISO_EDGES), cols(t, C_OV_EDGES)
     area = moment = 0.0
     prev_j = -2
     ca = 0.0
@@ -305,7 +306,7 @@ def _shortcut(t, cuts):
         c = cuts[j]
         if c <= 0.0:
             continue
-        da, dm = _cubic(iso_c, j * le + bisect_left(iso_e[j], int(iso_n[0, j]), c) - 1, c)
+        da, dm = _cubic(iso_c, j * le + bisect_left(iso_e[j * le:], int(iso_n[j]), c) - 1, c)
         area += da
         moment += dm
         if prev_j == j - 1:
@@ -321,11 +322,11 @@ def _shortcut(t, cuts):
                 ct = c
                 s = 2
             if ct >= 0.5:
-                area -= ov_full[m, 0]
-                moment -= ov_full[m, 1]
+                area -= ov_full[2 * m]
+                moment -= ov_full[2 * m + 1]
             else:
                 row = s * 6 + m
-                da, dm = _cubic(ov_c, row * lo_w + bisect_left(ov_e[row], int(ov_n[0, row]), ct) - 1, ct)
+                da, dm = _cubic(ov_c, row * lo_w + bisect_left(ov_e[row * lo_w:], int(ov_n[row]), ct) - 1, ct)
                 area -= da
                 moment -= dm
         prev_j = j
@@ -336,10 +337,11 @@ def _shortcut(t, cuts):
 
 
 @kernel
-def _sums_at(rows, r, count, c):
+def _sums_at(rows, width, r, count, c):
     """Grid sums of min(c, values) from sorted values and prefix sums (rows r .. r + 3)."""
-    i = bisect_left(rows[r], count, c)
-    return rows[r + 1, i] + c * (count - i), rows[r + 2, i] + c * rows[r + 3, i]
+    q = r * width
+    i = bisect_left(rows[q:], count, c)
+    return rows[q + width + i] + c * (count - i), rows[q + 2 * width + i] + c * rows[q + 3 * width + i]
 
 
 @kernel
@@ -347,8 +349,9 @@ def generic(t, cuts):
     """Exact in every configuration: grid sums by prefix sums, crossing points one by one."""
     sums, sums_n, tents, tents_n = part(t, C_SUMS), part(t, C_SUMS_N), part(t, C_TENTS), part(t, C_TENTS_N)
     rise, rise_meta, fall, fall_meta = part(t, C_RISE), part(t, C_RISE_META), part(t, C_FALL), part(t, C_FALL_META)
-    z, scal = part(t, C_Z)[0], part(t, C_SCAL)[0]
+    z, scal = part(t, C_Z), part(t, C_SCAL)
     n, h = int(scal[0]), scal[1]
+    sums_w, tents_w, rise_w, fall_w = cols(t, C_SUMS), cols(t, C_TENTS), cols(t, C_RISE), cols(t, C_FALL)
     s0 = s1 = 0.0
     cell = np.empty(14, dtype=np.int64)    # crossing points: at most one rising, one falling per set
     frac = np.empty(14)
@@ -359,23 +362,23 @@ def generic(t, cuts):
         if c <= 0.0:
             prev = False
             continue
-        a, b = _sums_at(sums, 4 * j, int(sums_n[0, j]), c)
+        a, b = _sums_at(sums, sums_w, 4 * j, int(sums_n[j]), c)
         s0 += a
         s1 += b
         if prev:
             ct = c if c < cuts[j - 1] else cuts[j - 1]
-            a, b = _sums_at(tents, 4 * (j - 1), int(tents_n[0, j - 1]), ct)
+            a, b = _sums_at(tents, tents_w, 4 * (j - 1), int(tents_n[j - 1]), ct)
             s0 -= a
             s1 -= b
         prev = True
         if j > 0:
-            r, length, base = rise[j], int(rise_meta[j, 0]), int(rise_meta[j, 1])
+            r, length, base = rise[j * rise_w:], int(rise_meta[2 * j]), int(rise_meta[2 * j + 1])
             i = bisect_left(r, length, c)
             if 0 < i < length:
                 cell[count], frac[count] = base + i - 1, (c - r[i - 1]) / (r[i] - r[i - 1])
                 count += 1
         if j < 6:
-            f, length, top = fall[j], int(fall_meta[j, 0]), int(fall_meta[j, 1])
+            f, length, top = fall[j * fall_w:], int(fall_meta[2 * j]), int(fall_meta[2 * j + 1])
             i = bisect_left(f, length, c)
             if 0 < i < length:
                 cell[count], frac[count] = top - i, (c - f[i]) / (f[i - 1] - f[i])
@@ -401,7 +404,7 @@ def generic(t, cuts):
 @kernel
 def _insertions(t, cell, frac, count, cuts):
     """Area and moment added by inserting crossing points (sorted by cell, then fraction)."""
-    cells, cells_n, z, h = part(t, C_CELLS), part(t, C_CELLS_N)[0], part(t, C_Z)[0], part(t, C_SCAL)[0, 1]
+    cells, cells_n, z, h = part(t, C_CELLS), part(t, C_CELLS_N), part(t, C_Z), part(t, C_SCAL)[1]
     d_area = d_moment = 0.0
     last_cell = -1
     left_s = left_v = 0.0
@@ -409,9 +412,9 @@ def _insertions(t, cell, frac, count, cuts):
         k, s = cell[p], frac[p]
         ak = ak1 = ac = 0.0
         for r in range(3 * k, 3 * k + int(cells_n[k])):
-            c = cuts[int(cells[r, 0])]
+            c = cuts[int(cells[3 * r])]
             if c > 0.0:
-                ta, tb = cells[r, 1], cells[r, 2]
+                ta, tb = cells[3 * r + 1], cells[3 * r + 2]
                 ak = max(ak, min(c, ta))
                 ak1 = max(ak1, min(c, tb))
                 ac = max(ac, min(c, ta + (tb - ta) * s))

@@ -20,7 +20,7 @@ import math
 import numpy as np
 from vuf_msgs_py.jit import kernel
 
-from .packed import part
+from .packed import part, part2d
 from .ftsmc import ftsmc_kernel
 from .guard import guard_kernel
 from .impedance import derivative_update, impedance_update
@@ -102,7 +102,7 @@ def _switch(st, p):
 @kernel
 def step_kernel(prev, b, tab, f, f_r, f_r_dot, dt):
     """One control period of the selected strategy into b (module docstring)."""
-    p = part(tab, T_PARAMS)[0]
+    p = part(tab, T_PARAMS)
     ok = True
     if not (_finite(f) and _finite(f_r) and _finite(f_r_dot)):
         ok = False
@@ -134,7 +134,7 @@ def step_kernel(prev, b, tab, f, f_r, f_r_dot, dt):
     else:
         sigma, k_sw, s, x, v, e, _, touched = ftsmc_kernel(
             st[S_SIGMA], st[S_K_SW], st[S_S_PREV], st[S_S_STARTED] != 0.0, st[S_TOUCHED] != 0.0, st[S_X], f, f_r,
-            f_r_dot, dt, part(tab, T_KSW), p[P_BETA_S], p[P_CONTACT], p[P_INT_BAND], p[P_SIGMA_MAX], p[P_KSW_MAX],
+            f_r_dot, dt, part2d(tab, T_KSW), p[P_BETA_S], p[P_CONTACT], p[P_INT_BAND], p[P_SIGMA_MAX], p[P_KSW_MAX],
             p[P_KSW_RATE], p[P_S_SCALE], p[P_SDOT_SCALE], p[P_E_EPS], p[P_PHI], p[P_K1], p[P_XE_DOT_HAT],
             p[P_K_E_HAT], p[P_V_MAX], p[P_V_APPROACH], p[P_LIMIT])
         _state(b, FTSMC, x, v, f, f_filt, f_r, 0.0, 1.0, p[P_D], p[P_K], st[S_GV], sigma, k_sw, s, 1.0,
@@ -159,11 +159,11 @@ def _vuf_mraic(st, b, p, tab, f, f_r, f_r_dot, f_dot, f_filt, ok, rejected, dt):
     f_ref = abs(f_r) if abs(f_r) > p[P_F_REF_MIN] else p[P_F_REF_MIN]
     e_n = e / f_ref
     ec_n = p[P_FC2_GAIN_EC] * ec / f_ref
-    alpha = fc1_alpha(part(tab, T_FC1)[0], p[P_FC1_GAIN_E] * abs(e_n), p[P_FC1_GAIN_EC] * abs(ec_n), p[P_ALPHA_FLOOR])
+    alpha = fc1_alpha(part(tab, T_FC1), p[P_FC1_GAIN_E] * abs(e_n), p[P_FC1_GAIN_EC] * abs(ec_n), p[P_ALPHA_FLOOR])
     omega = p[P_OMEGA]
     beta1 = abs(e_n) + omega                                     # Eq. 24 on x_1 = U e_n
     beta2 = (abs(ec_n) if p[P_BETA2_EC] != 0.0 else abs(e_n)) + omega
-    delta_d, delta_k = fc2_evaluate(part(tab, T_FC2)[0], b[W_STATE + NS:], U_INIT * e_n, U_INIT * ec_n, alpha,
+    delta_d, delta_k = fc2_evaluate(part(tab, T_FC2), b[W_STATE + NS:], U_INIT * e_n, U_INIT * ec_n, alpha,
                                     beta1, beta2)
     contact = f > p[P_CONTACT]
     # the rate relative to the surface's (v_e): f' = k_e (x' - x_e') on a moving surface too

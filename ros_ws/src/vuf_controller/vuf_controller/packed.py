@@ -25,6 +25,20 @@ def pack(parts: Sequence[np.ndarray]) -> np.ndarray:
 
 @kernel
 def part(t, i):
-    """Part i of a `pack`ed array, as its 2-D view."""
+    """Part i of a `pack`ed array, flat (row r, column k at [r * cols + k]): a 1-D slice costs
+    ~3 ns in a kernel, a reshape to 2-D ~50 ns (numba calls a C helper), and a step reads ~30."""
+    o, r, c = int(t[3 * i]), int(t[3 * i + 1]), int(t[3 * i + 2])
+    return t[o:o + r * c]
+
+
+@kernel
+def cols(t, i):
+    """The number of columns of part i."""
+    return int(t[3 * i + 2])
+
+
+@kernel
+def part2d(t, i):
+    """Part i as its 2-D view (for code off the per-step path, or a lookup that needs rows)."""
     o, r, c = int(t[3 * i]), int(t[3 * i + 1]), int(t[3 * i + 2])
     return t[o:o + r * c].reshape(r, c)

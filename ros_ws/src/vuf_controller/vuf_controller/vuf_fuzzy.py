@@ -25,7 +25,7 @@ from vuf_msgs_py.jit import kernel
 
 from .centroid import C_PARTS, SevenSetCentroid, centroid
 from .fuzzy import DEFAULT_GRID_POINTS, Gaussian, MamdaniSystem, Rule, Variable, seven_sets
-from .packed import pack, part
+from .packed import pack, part, part2d
 from .rulebase import RuleBase, load_rule_base
 
 FC1_INPUT_MAX = 6.0
@@ -117,12 +117,13 @@ def _locate(x, vertex, inv_width):
 
 @kernel
 def _cuts(cuts, mask, b, w0, w1, w2, w3):
-    """Cut of each output label into cuts (7): the max firing strength of the block's cells claiming it."""
+    """Cut of each output label into cuts (7): the max firing strength of the block's cells
+    claiming it (mask: a row of 7 label flags per block cell)."""
     cuts[:] = 0.0
     for q in range(4):
         w = w0 if q == 0 else (w1 if q == 1 else (w2 if q == 2 else w3))
         for lab in range(7):
-            if mask[4 * b + q, lab] != 0.0 and w > cuts[lab]:
+            if mask[(4 * b + q) * 7 + lab] != 0.0 and w > cuts[lab]:
                 cuts[lab] = w
     return cuts
 
@@ -131,7 +132,7 @@ def _cuts(cuts, mask, b, w0, w1, w2, w3):
 def fc2_evaluate(t, work, e, ec, alpha, beta1, beta2):
     """(delta_d, delta_k) at crisp e, ec with universe scale alpha and output scales beta1, beta2
     (work: 14 floats of scratch, so that a step allocates nothing)."""
-    vertex, inv_width = part(t, F2_VERTEX)[0], part(t, F2_INV_WIDTH)[0]
+    vertex, inv_width = part(t, F2_VERTEX), part(t, F2_INV_WIDTH)
     i, t0, tt = _locate(e / alpha, vertex, inv_width)
     j, u0, u = _locate(ec / alpha, vertex, inv_width)
     b = j * 6 + i
@@ -140,7 +141,7 @@ def fc2_evaluate(t, work, e, ec, alpha, beta1, beta2):
     w2 = tt if tt < u0 else u0      # cell (e = i+1, ec = j)
     w3 = tt if tt < u else u        # cell (e = i+1, ec = j+1)
     # delta_k's cuts mirror delta_d's in most blocks: then one centroid serves both
-    mirror = part(t, F2_MIRROR)[0, b] != 0.0
+    mirror = part(t, F2_MIRROR)[b] != 0.0
     dd = dk = 0.0
     for out in range(1 if mirror else 2):   # one call site of the centroid, compiled in once
         cuts = _cuts(work[7 * out:7 * out + 7], part(t, F2_D_MASK if out == 0 else F2_K_MASK), b, w0, w1, w2, w3)
@@ -184,7 +185,7 @@ class Fc2:
         self.centroid = centroid_for(self.grid_points)
         c = self.centroid.table()
         own = pack(_fc2_parts(rule_base))
-        view = getattr(part, "py_func", part)   # the same function as Python: compiles nothing
+        view = getattr(part2d, "py_func", part2d)   # the same function as Python: compiles nothing
         parts = [view(c, i) for i in range(C_PARTS)] + [view(own, i) for i in range(5)]
         self.table = pack(parts)
 
