@@ -159,7 +159,10 @@ def ftsmc_kernel(sigma, k_sw, s_prev, started, touched, delta_x, f, f_r, f_r_dot
     else:
         sigma = 0.0
     sigma = -sigma_max if sigma < -sigma_max else (sigma_max if sigma > sigma_max else sigma)
-    s = sigma + math.copysign(ae ** P_OVER_Q, e) / beta
+    powered = ae ** P_OVER_Q
+    if math.isinf(powered) and not math.isinf(ae):   # Python's float power raises here, numba's gives inf
+        raise OverflowError("numerical result out of range")
+    s = sigma + math.copysign(powered, e) / beta
     if integrating:
         s_dot = (s - s_prev) / dt if (started and touched) else 0.0
         k_sw += dt * k_rate * k_max * k_sw_rate_kernel(rate_table, abs(s) / s_scale, s * s_dot / sdot_scale)
