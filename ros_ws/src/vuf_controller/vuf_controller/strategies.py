@@ -198,9 +198,14 @@ _tab = np.empty(0)                           # a parameter change is a new param
 
 def prepare(params: ControllerParams) -> None:
     """Build the tables `params` needs (~0.6 s the first time in a process, 0.1 s for new FC1
-    sigmas, ms for another rule base or any other change), so that the next `step` does not pay."""
+    sigmas, ms for another rule base or any other change) and, the first time, load the compiled
+    kernel (from numba's disk cache, or compile it once after install), so that the next `step`
+    does not pay for either: a node answers its first sample as fast as the others."""
     global _params, _tab
-    _tab = _table(params)
+    tab = _table(params)
+    if _params is None:
+        _KERNEL(_pack_state(initial_state(params)), _EMPTY(ck.NBUF), tab, 0.0, params.f_r, 0.0, 1e-3)
+    _tab = tab
     _params = params
 
 
