@@ -8,20 +8,31 @@ tool's tangential coordinate y and on time. The penalty contact law along x is
 with ẋ_e = ∂x_e/∂y·ẏ + ∂x_e/∂t. The normal is the task axis x (as in the paper's force), not
 the geometric normal of a tilted surface. Optional tangential friction along y is smooth
 Coulomb: f_t = −mu·f·tanh(ẏ / v_tangential).
+
+The law is one set of numba kernels on `EnvironmentParams.array` (the plant's compiled step
+calls them at every RK stage); `surface_x`, `stiffness`, `contact_scalars`, `normal_force`
+and `contact` are their Python entry points.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Tuple
 
 import numpy as np
+from vuf_msgs_py.jit import kernel
 from vuf_msgs_py.params import validate_fields
 
 from vuf_description.model import START_Y
 
 SURFACES: Tuple[str, ...] = ("plane", "incline", "sine", "step", "stiffness_step")
 _TWO_PI = 2.0 * math.pi
+PLANE, INCLINE, SINE, STEP, STIFFNESS_STEP = range(len(SURFACES))
+# EnvironmentParams.array layout
+(ENV_SURFACE, ENV_X_E, ENV_K_E, ENV_C_E, ENV_SLOPE, ENV_AMPLITUDE, ENV_WAVELENGTH, ENV_Y0, ENV_STEP_TIME,
+ ENV_STEP_SIZE, ENV_K_E_AFTER, ENV_MU, ENV_V_TANGENTIAL) = range(13)
+ENV_SIZE = 13
 
 
 def _meta(lo: float, hi: float, unit: str, description: str) -> dict:
@@ -65,6 +76,15 @@ class EnvironmentParams:
     def validate(self) -> None:
         validate_fields(self)
 
+    @cached_property  # read by every plant step: built once (the instance is frozen)
+    def array(self) -> np.ndarray:
+        """The parameters as the kernels read them (ENV_* indices), surface by its SURFACES index."""
+        a = np.array([SURFACES.index(self.surface), self.x_e, self.k_e, self.c_e, self.slope, self.amplitude,
+                      self.wavelength, self.y0, self.step_time, self.step_size, self.k_e_after, self.mu,
+                      self.v_tangential], dtype=float)
+        a.flags.writeable = False
+        return a
+
 
 @dataclass(frozen=True)
 class ContactResult:
@@ -78,64 +98,75 @@ class ContactResult:
     penetration: float  # m, x − x_e (negative when apart)
 
 
-def surface_x(params: EnvironmentParams, y: float, t: float) -> Tuple[float, float, float]:
-    """(x_e, ∂x_e/∂y, ∂x_e/∂t) of the surface at tangential coordinate y and time t.
+@kernel
+def surface_kernel(env, y, t):
+    """(x_e, ∂x_e/∂y, ∂x_e/∂t) of the surface `env` (EnvironmentParams.array) at y, t.
 
     The step's time derivative is zero except at the jump, where it is a Dirac impulse that
     the damper does not see (the jump enters through x_e itself).
     """
-    s = params.surface
-    if s == "plane" or s == "stiffness_step":
-        return params.x_e, 0.0, 0.0
-    if s == "incline":
-        return params.x_e + params.slope * (y - params.y0), params.slope, 0.0
-    if s == "sine":
-        w = _TWO_PI / params.wavelength
-        phase = w * (y - params.y0)
-        return (params.x_e + params.amplitude * math.sin(phase),
-                params.amplitude * w * math.cos(phase), 0.0)
-    if s == "step":
-        jump = params.step_size if t >= params.step_time else 0.0
-        return params.x_e + jump, 0.0, 0.0
-    raise ValueError(f"surface {s!r} is not one of {list(SURFACES)}")
+    s = int(env[ENV_SURFACE])
+    x_e0 = env[ENV_X_E]
+    if s == PLANE or s == STIFFNESS_STEP:
+        return x_e0, 0.0, 0.0
+    if s == INCLINE:
+        return x_e0 + env[ENV_SLOPE] * (y - env[ENV_Y0]), env[ENV_SLOPE], 0.0
+    if s == SINE:
+        w = _TWO_PI / env[ENV_WAVELENGTH]
+        phase = w * (y - env[ENV_Y0])
+        return x_e0 + env[ENV_AMPLITUDE] * math.sin(phase), env[ENV_AMPLITUDE] * w * math.cos(phase), 0.0
+    if s == STEP:
+        return x_e0 + (env[ENV_STEP_SIZE] if t >= env[ENV_STEP_TIME] else 0.0), 0.0, 0.0
+    raise ValueError("unknown surface index")
 
 
-def stiffness(params: EnvironmentParams, t: float) -> float:
+@kernel
+def stiffness_kernel(env, t):
     """k_e at time t (N/m)."""
-    if params.surface == "stiffness_step" and t >= params.step_time:
-        return params.k_e_after
-    return params.k_e
+    if int(env[ENV_SURFACE]) == STIFFNESS_STEP and t >= env[ENV_STEP_TIME]:
+        return env[ENV_K_E_AFTER]
+    return env[ENV_K_E]
 
 
-def contact_scalars(params: EnvironmentParams, x: float, y: float, xd: float, yd: float,
-                    t: float) -> Tuple[float, float, float, float]:
-    """Hot-loop contact law on plain floats: (f, f_t, x_e, ẋ_e).
+@kernel
+def contact_kernel(env, x, y, xd, yd, t):
+    """The contact law on plain floats: (f, f_t, x_e, ẋ_e).
 
     f >= 0 is the normal force the tool applies (along +x); f_t is the tangential force ON the
     tool along y. The force on the tool is (−f, f_t, 0).
     """
-    x_e, dxe_dy, dxe_dt = surface_x(params, y, t)
+    x_e, dxe_dy, dxe_dt = surface_kernel(env, y, t)
     xe_dot = dxe_dy * yd + dxe_dt
     penetration = x - x_e
     if penetration <= 0.0:
         return 0.0, 0.0, x_e, xe_dot
-    f = stiffness(params, t) * penetration + params.c_e * (xd - xe_dot)
+    f = stiffness_kernel(env, t) * penetration + env[ENV_C_E] * (xd - xe_dot)
     if f <= 0.0:  # the damper may slow the release but never pulls the tool in
         return 0.0, 0.0, x_e, xe_dot
-    f_t = -params.mu * f * math.tanh(yd / params.v_tangential) if params.mu > 0.0 else 0.0
+    mu = env[ENV_MU]
+    f_t = -mu * f * math.tanh(yd / env[ENV_V_TANGENTIAL]) if mu > 0.0 else 0.0
     return f, f_t, x_e, xe_dot
+
+
+def surface_x(params: EnvironmentParams, y: float, t: float) -> Tuple[float, float, float]:
+    """(x_e, ∂x_e/∂y, ∂x_e/∂t) of the surface at tangential coordinate y and time t."""
+    return surface_kernel(params.array, float(y), float(t))
+
+
+def stiffness(params: EnvironmentParams, t: float) -> float:
+    """k_e at time t (N/m)."""
+    return stiffness_kernel(params.array, float(t))
+
+
+def contact_scalars(params: EnvironmentParams, x: float, y: float, xd: float, yd: float,
+                    t: float) -> Tuple[float, float, float, float]:
+    """(f, f_t, x_e, ẋ_e) of `contact_kernel`."""
+    return contact_kernel(params.array, float(x), float(y), float(xd), float(yd), float(t))
 
 
 def normal_force(params: EnvironmentParams, x: float, y: float, xd: float, yd: float,
                  t: float) -> float:
-    """Hot-loop normal force f >= 0 only (the first value of `contact_scalars`)."""
-    s = params.surface
-    if s == "plane" or s == "stiffness_step":
-        x_e = params.x_e
-        if x <= x_e:
-            return 0.0
-        if params.c_e == 0.0:
-            return stiffness(params, t) * (x - x_e)
+    """Normal force f >= 0 only (the first value of `contact_scalars`)."""
     return contact_scalars(params, x, y, xd, yd, t)[0]
 
 

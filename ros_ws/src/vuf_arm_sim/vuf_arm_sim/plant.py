@@ -22,27 +22,34 @@ passive fall its energy drifts by 16-55 % even with adaptive substeps (explicit 
 terms of the fast wrist; rk4: 1e-7), and in a PD-pressed slide on k_e = 320 N/m its force
 is 0.15 N off a converged reference where rk4's is 0.006 N. It is stable in pressed contact
 up to k_e = 5e4 N/m.
+
+The step is one compiled call (plant_kernels.plant_step, numba): this module keeps the
+parameters, the state and output records and the protective stop's reason texts.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Optional, Tuple
 
 import numpy as np
-import pinocchio as pin
 from vuf_description.arms import ARM_NAMES, DEFAULT_ARM, DEFAULT_ARM_NAME
 from vuf_description.model import Arm
 from vuf_msgs_py.params import validate_fields
 
+from . import plant_kernels as pk
 from . import sensor as ft_sensor
-from .dynamics import LOCAL_WORLD_ALIGNED, ArmDynamics
-from .environment import EnvironmentParams, contact_scalars, normal_force, stiffness, surface_x
+from .dynamics import ArmDynamics
+from .environment import EnvironmentParams
 from .protective_stop import StopGuard, force_reason, speed_reason
 from .sensor import SensorInputs, SensorParams, SensorState
 
 INTEGRATORS: Tuple[str, ...] = ("rk4", "rk3", "euler")
 _ZERO_GRAVITY = (0.0, 0.0, 0.0)
+_NO_SENSOR_INPUT = np.zeros(21)  # (filtered, drift, draws) of an ideal sensor: not read
+_NO_SENSOR_INPUT.flags.writeable = False
+_F64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -95,6 +102,19 @@ class PlantParams:
                 raise ValueError(f"PlantParams: {name} must be a {kind.__name__}, got "
                                  f"{type(getattr(self, name)).__name__}")
 
+    @cached_property  # read by every step: built once (the instance is frozen)
+    def array(self) -> np.ndarray:
+        """The parameters as the compiled step reads them (plant_kernels.A_*)."""
+        a = np.zeros(pk.A_SIZE)
+        a[pk.A_INTEGRATOR] = INTEGRATORS.index(self.integrator)
+        a[pk.A_SUBSTEPS], a[pk.A_MAX_JOINT_STEP] = self.substeps, self.max_joint_step
+        a[pk.A_CONTACT_SUBSTEPS], a[pk.A_MAX_SUBSTEPS] = self.contact_substeps, self.max_substeps
+        a[pk.A_FRICTION], a[pk.A_GRAVITY], a[pk.A_CLAMP] = self.friction, self.gravity, self.clamp_effort
+        a[pk.A_ENV:pk.A_SENSOR] = self.environment.array
+        a[pk.A_SENSOR:pk.A_SIZE] = self.sensor.array
+        a.flags.writeable = False
+        return a
+
 
 @dataclass(frozen=True)
 class PlantState:
@@ -104,9 +124,6 @@ class PlantState:
     q: np.ndarray  # (6,) rad
     qd: np.ndarray  # (6,) rad/s
     sensor: Optional[SensorState] = None
-    # (q, J, x, y): tool kinematics at q from the step that made this state; reused by the
-    # next step when `q` is still the same object.
-    kinematics: Optional[tuple] = field(default=None, repr=False, compare=False)
 
 
 @dataclass
@@ -134,29 +151,27 @@ class PlantOutput:
 
 
 class Plant:
-    """Steps the arm. Holds Pinocchio models with one `pin.Data` each: one Plant per thread."""
+    """Steps the arm (one compiled call per step). Stateless between calls: one Plant may
+    serve several runs."""
 
     def __init__(self, arm: Arm = DEFAULT_ARM) -> None:
         self.arm = arm
         self.dynamics = ArmDynamics(arm)
-        urdf = self.dynamics.urdf_text
-        weightless = replace(arm, gravity=_ZERO_GRAVITY)
-        self._rigid = {True: self.dynamics, False: ArmDynamics(weightless, urdf)}
-        # Models whose armature is rewritten every step, so ABA solves (M + armature) q̈ = r:
-        # one weightless for the dissipation step, and one per gravity setting for `euler`.
-        self._implicit = ArmDynamics(weightless, urdf)
-        self._euler = {True: ArmDynamics(arm, urdf), False: ArmDynamics(weightless, urdf)}
         fr = arm.friction
-        self._b = np.asarray(fr.viscous, dtype=float)
-        self._fc = np.asarray(fr.coulomb, dtype=float)
-        self._inv_vs = 1.0 / fr.v_smooth
-        self._fc_vs = self._fc * self._inv_vs
-        self._b_list, self._fc_list = self._b.tolist(), self._fc.tolist()
-        self._fc_vs_list = self._fc_vs.tolist()
-        self._effort = arm.effort_limits
-        self._effort_list = self._effort.tolist()
+        P = np.zeros(pk.P_SIZE)
+        P[pk.P_B:pk.P_B + 6] = fr.viscous
+        P[pk.P_FC:pk.P_FC + 6] = fr.coulomb
+        P[pk.P_FC_VS:pk.P_FC_VS + 6] = np.asarray(fr.coulomb, dtype=float) * (1.0 / fr.v_smooth)
+        P[pk.P_INV_VS] = 1.0 / fr.v_smooth
+        P[pk.P_EFFORT:pk.P_EFFORT + 6] = arm.effort_limits
+        P[pk.P_REACH] = arm.reach * math.sqrt(len(arm.joints))  # |ẋ| <= reach·|q̇|
+        P[pk.P_GRAVITY:pk.P_GRAVITY + 3] = arm.gravity
+        P[pk.P_FRAME:pk.P_SIZE] = self.dynamics.tool_frame
+        P.flags.writeable = False
+        self._P = P
+        self._chain = self.dynamics.chain
         self._zeros = np.zeros(self.dynamics.nq)
-        self._reach = arm.reach * math.sqrt(len(arm.joints))  # |ẋ| <= reach·|q̇|
+        self._limits: Tuple[tuple, np.ndarray] = ((), np.zeros(0))
 
     # -- public -------------------------------------------------------------------------------
 
@@ -173,10 +188,10 @@ class Plant:
     def observe(self, state: PlantState, params: PlantParams) -> PlantOutput:
         """The output at `state` without stepping (no new sensor sample)."""
         sensor = state.sensor or self._rest_sensor(state.q, state.qd, state.t, params)
-        wrench, f, x_e, inside, _, p, R, v = self._measure(state.q, state.qd, state.t,
-                                                           params.environment)
-        return PlantOutput(state.t, state.q, state.qd, self._zeros.copy(),
-                           ft_sensor.read(sensor), wrench, f, p, R, v, x_e, inside, 0, True)
+        out, f, x_e, inside = self._measure(state.q, state.qd, state.t, params)
+        return PlantOutput(state.t, state.q, state.qd, self._zeros.copy(), ft_sensor.read(sensor),
+                           out[pk.O_TRUE:pk.O_TRUE + 6], f, out[pk.O_P:pk.O_P + 3],
+                           out[pk.O_R:pk.O_R + 9].reshape(3, 3), out[pk.O_V:pk.O_V + 6], x_e, inside, 0, True)
 
     def step(self, state: PlantState, tau: np.ndarray, params: PlantParams, dt: float,
              guard: Optional[StopGuard] = None) -> Tuple[PlantState, PlantOutput]:
@@ -187,271 +202,78 @@ class Plant:
         trip brakes the rest of the period (output.stop_reason says which tripped)."""
         if not 0.0 < dt < math.inf:
             raise ValueError(f"dt = {dt!r} must be a positive finite period (s)")
-        braked = guard is not None and guard.braked
-        tau, valid = self._applied_torque(tau, params.clamp_effort)
-        first = self._kinematics(state)
-        n = self._substeps(first, state.qd, state.t, dt, params)
-        fine = min(params.contact_substeps, params.max_substeps)
-        if guard is not None and not braked and n < fine \
-                and self._may_trip(first, state.qd, state.t, dt, params.environment, guard.force_limit):
-            n = fine  # find the crossing within dt/n
-        new, out = self._integrate(state, tau, valid, params, dt, guard, n, first)
-        if out.stop_reason and n < fine:  # tripped unforeseen (a joint spun up): find it within dt/n
-            new, out = self._integrate(state, tau, valid, params, dt, guard, fine, first)
-        return new, out
-
-    def _integrate(self, state: PlantState, tau: np.ndarray, valid: bool, params: PlantParams, dt: float,
-                   guard: Optional[StopGuard], n: int, first) -> Tuple[PlantState, PlantOutput]:
-        """`step` with n substeps."""
-        braked = guard is not None and guard.braked
+        if type(tau) is not np.ndarray or tau.dtype != _F64:
+            tau = np.asarray(tau, dtype=float)
+        if tau.shape != self._zeros.shape:
+            raise ValueError(f"tau must have shape {self._zeros.shape}, got {tau.shape}")
         q, qd, t0 = state.q, state.qd, state.t
-        env = params.environment
-        h = dt / n
-        tripped = ""
-        for i in range(n):
-            q, qd = self._substep(q, qd, t0 + i * h, h, first, params, tau, guard if braked else None)
-            first = None
-            if guard is not None and not braked and i < n - 1:
-                first, tripped = self._reflex(q, qd, t0 + (i + 1) * h, env, guard)
-                braked = bool(tripped)
+        if q.dtype != _F64 or qd.dtype != _F64:
+            q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        sensor = state.sensor or self._rest_sensor(q, qd, t0, params)
+        sp = params.sensor
+        if sp.ideal:
+            sensor_in, has_filtered = _NO_SENSOR_INPUT, False
+        else:
+            has_filtered = sensor.filtered is not None
+            sensor_in = np.concatenate((sensor.filtered if has_filtered else self._zeros, sensor.drift,
+                                        ft_sensor.draws(sensor, sp)))
+        if guard is None:
+            guarded, braked, limit, tau_b, speeds = False, False, math.inf, 1.0, self._zeros
+        else:
+            guarded, braked, limit, tau_b = True, guard.braked, guard.force_limit, guard.brake_time_constant
+            speeds = self._speed_limits(guard.speed_limits)
+        out = np.empty(pk.O_SIZE)
+        n, valid, trip, trip_f, braked, f, x_e, inside = pk.plant_step(
+            self._chain, self._P, params.array, q, qd, tau, float(t0), float(dt), sensor_in, has_filtered,
+            guarded, braked, float(limit), float(tau_b), speeds, out)
         t = t0 + dt
-        qd = self._dissipate(q, qd, t, dt, params, params.friction and params.integrator != "euler")
-        wrench, f, x_e, inside, J, p, R, v = self._measure(q, qd, t, env)
-        if guard is not None and not braked:  # tripped at the period's end: braked from the next
-            tripped = force_reason(f, guard.force_limit) if f > guard.force_limit else \
-                speed_reason(qd.tolist(), guard.speed_limits)
-        if braked:  # what the drive applied at the end: gravity held, the joints damped
-            tau = self.dynamics.gravity(q) - self.dynamics.mass_matrix(q).dot(qd) / guard.brake_time_constant
-        sensor_state = state.sensor or self._rest_sensor(state.q, state.qd, state.t, params)
-        sensor_state, measured = ft_sensor.step(
-            sensor_state, SensorInputs(wrench, R, self._gravity(params)), params.sensor, dt)
-        new = PlantState(t, q, qd, sensor_state, (q, J, float(p[0]), float(p[1])))
-        return new, PlantOutput(t, q, qd, tau, measured, wrench, f, p, R, v, x_e, inside, n, valid,
-                                tripped, braked)
+        q, qd, measured = out[pk.O_Q:pk.O_Q + 6], out[pk.O_QD:pk.O_QD + 6], out[pk.O_SENSOR:pk.O_SENSOR + 6]
+        if sp.ideal:  # the filter forgets, the drift is untouched
+            sensor = SensorState(None, sensor.drift, measured, sensor.rng, sensor.drift_rng)
+        else:
+            sensor = SensorState(out[pk.O_FILTERED:pk.O_FILTERED + 6], out[pk.O_DRIFT:pk.O_DRIFT + 6], measured,
+                                 sensor.rng, sensor.drift_rng)
+        tripped = "" if trip == pk.NO_TRIP else force_reason(trip_f, limit) if trip == pk.FORCE_TRIP else \
+            speed_reason(out[pk.O_TRIP_QD:pk.O_TRIP_QD + 6].tolist(), guard.speed_limits)
+        return PlantState(t, q, qd, sensor), PlantOutput(
+            t, q, qd, out[pk.O_TAU:pk.O_TAU + 6], out[pk.O_WRENCH:pk.O_WRENCH + 6], out[pk.O_TRUE:pk.O_TRUE + 6], f,
+            out[pk.O_P:pk.O_P + 3], out[pk.O_R:pk.O_R + 9].reshape(3, 3), out[pk.O_V:pk.O_V + 6], x_e, inside, n,
+            valid, tripped, braked)
 
     # -- internals ----------------------------------------------------------------------------
+
+    def _speed_limits(self, limits: tuple) -> np.ndarray:
+        """The guard's joint speed limits as an array (cached: the guard of a run keeps its tuple)."""
+        key, array = self._limits
+        if limits is not key:
+            array = np.array(limits, dtype=float)
+            if array.shape != self._zeros.shape:
+                raise ValueError(f"guard.speed_limits must have {self._zeros.shape[0]} values, got {limits!r}")
+            self._limits = (limits, array)
+        return array
 
     def _gravity(self, params: PlantParams) -> np.ndarray:
         """g (3,) in base axes as the sensor's tool feels it: the arm's, zero with gravity off."""
         return np.asarray(self.arm.gravity if params.gravity else _ZERO_GRAVITY, dtype=float)
 
+    def _measure(self, q: np.ndarray, qd: np.ndarray, t: float, params: PlantParams):
+        """(out with the true wrench, tool pose and twist, f, x_e, in contact) at a state."""
+        out = np.zeros(pk.O_SIZE)
+        f, x_e, inside = pk.measure_state(self._chain, self._P, params.array, self.dynamics._check("q", q),
+                                          self.dynamics._check("qd", qd), float(t), out)
+        return out, f, x_e, inside
+
+    def _dissipate(self, q: np.ndarray, qd: np.ndarray, t: float, dt: float, params: PlantParams,
+                   joint_friction: bool) -> np.ndarray:
+        """q̇ after the linearly implicit Euler step of joint and tangential friction over dt."""
+        qd = self.dynamics._check("qd", qd).copy()
+        pk.dissipate_state(self._chain, self._P, params.array, self.dynamics._check("q", q), qd, float(t),
+                           float(dt), bool(joint_friction))
+        return qd
+
     def _rest_sensor(self, q: np.ndarray, qd: np.ndarray, t: float, params: PlantParams) -> SensorState:
         """A sensor at rest on the contact and tool pose at (q, q̇, t)."""
-        wrench, *_, R, _v = self._measure(q, qd, t, params.environment)
-        return ft_sensor.initial_sensor_state(params.sensor, SensorInputs(wrench, R, self._gravity(params)))
-
-    def _substep(self, q, qd, t, h, first, params: PlantParams, tau, brake: Optional[StopGuard]):
-        """One substep of the rigid-body part. Braked: gravity is held by the drive (the
-        weightless model, no command) and the brake's damping M/τ_b is applied exactly,
-        q̇ ← q̇·exp(−h/τ_b), after the substep (protective_stop.py)."""
-        gravity = params.gravity and brake is None
-        applied = self._zeros if brake is not None else tau
-        if params.integrator == "euler":
-            q, qd = self._euler_stepper(params, applied, gravity)(q, qd, t, h, first)
-        else:
-            deriv = self._derivative(self._rigid[gravity], applied, params.environment)
-            method = _rk4 if params.integrator == "rk4" else _rk3
-            X = method(deriv, np.concatenate((q, qd)), t, h, first)
-            q, qd = X[:6], X[6:]
-        if brake is not None:
-            qd = qd * math.exp(-h / brake.brake_time_constant)
-        return q, qd
-
-    def _may_trip(self, kinematics, qd: np.ndarray, t: float, dt: float, env: EnvironmentParams,
-                  limit: float) -> bool:
-        """Whether the force could reach `limit` within this period (at twice the present
-        penetration rate, a margin for acceleration within the period)."""
-        J, x, y = kinematics
-        xd, yd = J[:2].dot(qd).tolist()
-        x_e, dxe_dy, dxe_dt = surface_x(env, y, t)
-        rate = max(xd - dxe_dy * yd - dxe_dt, 0.0)
-        penetration = x - x_e + 2.0 * dt * rate
-        return penetration > 0.0 and stiffness(env, t) * penetration + env.c_e * rate >= limit
-
-    def _reflex(self, q: np.ndarray, qd: np.ndarray, t: float, env: EnvironmentParams,
-                guard: StopGuard) -> Tuple[tuple, str]:
-        """((J, x, y) at q for the next substep, the reflex that trips there or "")."""
-        dyn = self.dynamics
-        J = pin.computeFrameJacobian(dyn.model, dyn.data, q, dyn.tool_frame_id, LOCAL_WORLD_ALIGNED)
-        x, y, _ = dyn._tool_placement.translation.tolist()
-        xd, yd = J[:2].dot(qd).tolist() if env.c_e > 0.0 else (0.0, 0.0)
-        f = normal_force(env, x, y, xd, yd, t)
-        if f > guard.force_limit:
-            return (J, x, y), force_reason(f, guard.force_limit)
-        return (J, x, y), speed_reason(qd.tolist(), guard.speed_limits)
-
-    def _kinematics(self, state: PlantState) -> Tuple[np.ndarray, float, float]:
-        """(J, x, y) of the tool at state.q, reused from the step that produced the state."""
-        kin = state.kinematics
-        if kin is not None and kin[0] is state.q:
-            return kin[1:]
-        dyn = self.dynamics
-        J = pin.computeFrameJacobian(dyn.model, dyn.data, state.q, dyn.tool_frame_id,
-                                     LOCAL_WORLD_ALIGNED)
-        x, y, _ = dyn._tool_placement.translation.tolist()
-        return J, x, y
-
-    def _substeps(self, kinematics, qd: np.ndarray, t: float, dt: float,
-                  params: PlantParams) -> int:
-        """Substeps for this period: by joint speed, and `contact_substeps` when the tool may
-        cross the surface within the period (the penalty force has a kink there)."""
-        speed = math.sqrt(float(qd.dot(qd)))
-        n = params.substeps
-        if speed * dt > n * params.max_joint_step:
-            n = math.ceil(speed * dt / params.max_joint_step)
-        if params.contact_substeps > n:
-            J, x, y = kinematics
-            x_e, dxe_dy, dxe_dt = surface_x(params.environment, y, t)
-            gap = x - x_e
-            # Cheap bound first: the gap cannot close or open by more than this in one period.
-            if abs(gap) <= ((1.0 + abs(dxe_dy)) * self._reach * speed + abs(dxe_dt)) * dt:
-                xd, yd = J[:2].dot(qd).tolist()
-                if (gap > 0.0) != (gap + (xd - dxe_dy * yd - dxe_dt) * dt > 0.0):
-                    n = params.contact_substeps
-        return min(n, params.max_substeps)
-
-    def _applied_torque(self, tau: np.ndarray, clamp: bool) -> Tuple[np.ndarray, bool]:
-        """(τ to apply, command valid): clamped to the effort limits; zero if not finite."""
-        if type(tau) is not np.ndarray or tau.dtype != np.float64:
-            tau = np.asarray(tau, dtype=float)
-        if tau.shape != self._zeros.shape:
-            raise ValueError(f"tau must have shape {self._zeros.shape}, got {tau.shape}")
-        values = tau.tolist()
-        if not math.isfinite(sum(values)):  # NaN or ±inf anywhere (or an overflow)
-            return self._zeros.copy(), False
-        if clamp:
-            values = [v if -lim <= v <= lim else (lim if v > 0.0 else -lim)
-                      for v, lim in zip(values, self._effort_list)]
-        return np.array(values), True
-
-    @staticmethod
-    def _derivative(dyn: ArmDynamics, tau: np.ndarray, env: EnvironmentParams):
-        """X' = (q̇, q̈) of the rigid-body part, X = (q, q̇): ABA with τ − f·J_xᵀ, written into
-        `out` (a row of the stage matrix)."""
-        model, data, fid = dyn.model, dyn.data, dyn.tool_frame_id
-        placement = dyn._tool_placement
-        jacobian, aba, concat = pin.computeFrameJacobian, pin.aba, np.concatenate
-        damped = env.c_e > 0.0  # only the damper needs the tool velocity
-
-        def deriv(X: np.ndarray, t: float, out: np.ndarray, first=None) -> np.ndarray:
-            q, qd = X[:6], X[6:]
-            if first is None:
-                J = jacobian(model, data, q, fid, LOCAL_WORLD_ALIGNED)
-                x, y, _ = placement.translation.tolist()
-            else:
-                J, x, y = first
-            xd, yd = J[:2].dot(qd).tolist() if damped else (0.0, 0.0)
-            f = normal_force(env, x, y, xd, yd, t)
-            return concat((qd, aba(model, data, q, qd, tau - f * J[0] if f > 0.0 else tau)),
-                          out=out)
-
-        return deriv
-
-    def _euler_stepper(self, params: PlantParams, tau: np.ndarray, gravity: bool):
-        """One semi-implicit Euler substep: q̇⁺ = q̇ + h (M + h·D)⁻¹(τ − f·J_xᵀ − F(q̇) − C q̇ − G),
-        q⁺ = q + h q̇⁺ (joint friction linearly implicit, as in `_dissipate`)."""
-        dyn = self._euler[gravity]
-        model, data, fid = dyn.model, dyn.data, dyn.tool_frame_id
-        placement = dyn._tool_placement
-        jacobian, aba = pin.computeFrameJacobian, pin.aba
-        env, friction = params.environment, params.friction
-        damped = env.c_e > 0.0
-        model.armature = self._zeros
-        linearised = self._friction_linearised
-
-        def stepper(q, qd, t, h, first=None):
-            if first is None:
-                J = jacobian(model, data, q, fid, LOCAL_WORLD_ALIGNED)
-                x, y, _ = placement.translation.tolist()
-            else:
-                J, x, y = first
-            xd, yd = J[:2].dot(qd).tolist() if damped else (0.0, 0.0)
-            f = normal_force(env, x, y, xd, yd, t)
-            rhs = tau - f * J[0] if f > 0.0 else tau
-            if friction:
-                neg_F, model.armature = linearised(qd, h)
-                rhs = rhs + neg_F
-            qd = qd + h * aba(model, data, q, qd, rhs)
-            return q + h * qd, qd
-
-        return stepper
-
-    def _dissipate(self, q: np.ndarray, qd: np.ndarray, t: float, dt: float,
-                   params: PlantParams, joint_friction: bool) -> np.ndarray:
-        """Linearly implicit Euler step of joint and tangential friction over dt."""
-        env = params.environment
-        if not (joint_friction or env.mu > 0.0):
-            return qd
-        dyn = self._implicit
-        model, data = dyn.model, dyn.data
-        if joint_friction:
-            rhs, model.armature = self._friction_linearised(qd, dt)
-        else:
-            rhs = self._zeros
-            model.armature = self._zeros
-        c_t = 0.0
-        if env.mu > 0.0:
-            J = dyn.tool_jacobian(q)
-            x, y, _ = dyn._tool_placement.translation.tolist()
-            xd, yd = J[:2].dot(qd).tolist()
-            f, f_t, _, _ = contact_scalars(env, x, y, xd, yd, t)
-            if f > 0.0:
-                j_y = J[1]
-                rhs = rhs + f_t * j_y
-                sech = 1.0 / math.cosh(min(abs(yd) / env.v_tangential, 350.0))
-                c_t = env.mu * f * sech * sech / env.v_tangential
-        w = pin.aba(model, data, q, self._zeros, rhs)
-        if c_t > 0.0:
-            # Sherman–Morrison: (A + g j_y j_yᵀ)⁻¹ r = w − u·g(j_y·w)/(1 + g j_y·u), u = A⁻¹ j_y.
-            u = pin.aba(model, data, q, self._zeros, j_y)
-            g = dt * c_t
-            w = w - u * (g * float(j_y @ w) / (1.0 + g * float(j_y @ u)))
-        return qd + dt * w
-
-    def _friction_linearised(self, qd: np.ndarray, h: float) -> Tuple[np.ndarray, np.ndarray]:
-        """(−F(q̇), h·∂F/∂q̇) for F = b q̇ + f_c tanh(q̇/v_s); a scalar loop beats chained numpy
-        operations on six elements."""
-        neg_f, arm = [], []
-        for v, b, fc, fc_vs in zip(qd.tolist(), self._b_list, self._fc_list, self._fc_vs_list):
-            th = math.tanh(v * self._inv_vs)
-            neg_f.append(-(b * v + fc * th))
-            arm.append(h * (b + fc_vs * (1.0 - th * th)))
-        return np.array(neg_f), np.array(arm)
-
-    def _measure(self, q: np.ndarray, qd: np.ndarray, t: float, env: EnvironmentParams):
-        """(true wrench (6,), f, x_e, in_contact, J, p, R, tool twist) at a state."""
-        dyn = self.dynamics
-        J = pin.computeFrameJacobian(dyn.model, dyn.data, q, dyn.tool_frame_id, LOCAL_WORLD_ALIGNED)
-        placement = dyn._tool_placement
-        p = placement.translation.copy()
-        R = placement.rotation.copy()
-        v = J.dot(qd)
-        x, y, _ = p.tolist()
-        xd, yd, *_ = v.tolist()
-        f, f_t, x_e, _ = contact_scalars(env, x, y, xd, yd, t)
-        wrench = np.array([f, -f_t, 0.0, 0.0, 0.0, 0.0]) if f > 0.0 else np.zeros(6)
-        return wrench, f, x_e, x > x_e, J, p, R, v
-
-
-_RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
-_RK3_WEIGHTS = np.array([1.0, 4.0, 1.0]) / 6.0
-
-
-def _rk4(deriv, X: np.ndarray, t: float, h: float, first=None) -> np.ndarray:
-    """One classic fourth-order Runge–Kutta step of X' = deriv(X, t)."""
-    hh = 0.5 * h
-    K = np.empty((4, X.shape[0]))
-    k1 = deriv(X, t, K[0], first)
-    k2 = deriv(X + hh * k1, t + hh, K[1])
-    k3 = deriv(X + hh * k2, t + hh, K[2])
-    deriv(X + h * k3, t + h, K[3])
-    return X + h * _RK4_WEIGHTS.dot(K)
-
-
-def _rk3(deriv, X: np.ndarray, t: float, h: float, first=None) -> np.ndarray:
-    """One step of Kutta's third-order method of X' = deriv(X, t)."""
-    K = np.empty((3, X.shape[0]))
-    k1 = deriv(X, t, K[0], first)
-    k2 = deriv(X + (0.5 * h) * k1, t + 0.5 * h, K[1])
-    deriv(X + h * (2.0 * k2 - k1), t + h, K[2])
-    return X + h * _RK3_WEIGHTS.dot(K)
+        out, *_ = self._measure(q, qd, t, params)
+        inputs = SensorInputs(out[pk.O_TRUE:pk.O_TRUE + 6].copy(), out[pk.O_R:pk.O_R + 9].reshape(3, 3).copy(),
+                              self._gravity(params))
+        return ft_sensor.initial_sensor_state(params.sensor, inputs)

@@ -27,6 +27,10 @@ The low-pass ẏ = ω_c (u − y), ω_c = 2π·cutoff_hz, is discretised exactly
 over the sample: y_k = a·y_(k−1) + (1 − a)·u_k, a = exp(−ω_c·dt). The drift integrates
 d_k = d_(k−1) + rate·dt + walk·√dt·N(0, 1) (a Wiener process of intensity `walk`), drawn from
 its own generator (seed, 1), so switching drift on leaves the noise sequence as it was.
+
+The maths of a sample is one numba kernel (`sample_kernel`, on `SensorParams.array`) that the
+plant's compiled step calls too; the generators stay numpy's (their draws are made in Python
+and handed in, so a seed gives the same sequence as before).
 """
 from __future__ import annotations
 
@@ -37,10 +41,17 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from vuf_msgs_py.jit import kernel
 from vuf_msgs_py.params import validate_fields
 
 AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 _ZERO6 = (0.0,) * 6
+# SensorParams.array layout: scalars, then com (3), bias, drift rate, drift walk (6 each), flags
+S_NOISE, S_CUTOFF, S_MASS, S_COM, S_BIAS, S_RATE, S_WALK, S_IDEAL, S_DRIFTING, S_WALKING = \
+    0, 1, 2, 3, 6, 12, 18, 24, 25, 26
+SENSOR_SIZE = 27
+NO_DRAWS = np.zeros(9)  # (noise (3), walk (6)) when neither is drawn
+NO_DRAWS.flags.writeable = False
 
 
 def _float_tuples(params: object, names: Tuple[str, ...]) -> None:
@@ -98,6 +109,15 @@ class SensorParams:
         return (np.array(self.bias), np.array(self.drift_rate), np.array(self.drift_walk),
                 any(self.drift_rate) or any(self.drift_walk), any(self.drift_walk))
 
+    @cached_property  # read every step: built once (the instance is frozen)
+    def array(self) -> np.ndarray:
+        """The parameters as the kernels read them (S_* indices)."""
+        _bias, _rate, _walk, drifting, walking = self.arrays
+        a = np.array([self.noise_std, self.cutoff_hz, self.tool_mass, *self.tool_com, *self.bias, *self.drift_rate,
+                      *self.drift_walk, self.ideal, drifting, walking], dtype=float)
+        a.flags.writeable = False
+        return a
+
     @cached_property  # read every step: computed once (the instance is frozen)
     def ideal(self) -> bool:
         """True when the sensor reads the contact wrench exactly (no noise, filter, offset or tool)."""
@@ -131,29 +151,112 @@ class SensorState:
     drift_rng: np.random.Generator
 
 
-def _rotate(R: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """blockdiag(R, R)·w: a wrench (force, torque) in the axes R maps to (both rows at once:
-    [f; τ]·Rᵀ, one small matmul instead of two products and a concatenation)."""
-    return w.reshape(2, 3).dot(R.T).ravel()
+@kernel
+def tool_wrench_kernel(sp, R, g, out):
+    """out += the tool's weight as the sensor reads it, sensor frame: F = −m·Rᵀ·g, τ = c × F."""
+    m = sp[S_MASS]
+    f0 = -m * (R[0, 0] * g[0] + R[1, 0] * g[1] + R[2, 0] * g[2])
+    f1 = -m * (R[0, 1] * g[0] + R[1, 1] * g[1] + R[2, 1] * g[2])
+    f2 = -m * (R[0, 2] * g[0] + R[1, 2] * g[1] + R[2, 2] * g[2])
+    cx, cy, cz = sp[S_COM], sp[S_COM + 1], sp[S_COM + 2]
+    out[0] += f0
+    out[1] += f1
+    out[2] += f2
+    out[3] += cy * f2 - cz * f1
+    out[4] += cz * f0 - cx * f2
+    out[5] += cx * f1 - cy * f0
+
+
+@kernel
+def raw_kernel(sp, contact, R, g, out):
+    """out = contact wrench (base axes) in the sensor frame, blockdiag(Rᵀ, Rᵀ)·w_c, plus the
+    tool's weight: the reading before noise."""
+    for k in range(3):
+        out[k] = R[0, k] * contact[0] + R[1, k] * contact[1] + R[2, k] * contact[2]
+        out[3 + k] = R[0, k] * contact[3] + R[1, k] * contact[4] + R[2, k] * contact[5]
+    if sp[S_MASS] > 0.0:
+        tool_wrench_kernel(sp, R, g, out)
+
+
+@kernel
+def measured_kernel(sp, filtered, drift, R, out):
+    """out = blockdiag(R, R)·(filtered + bias + drift): the published reading, base axes."""
+    f0, f1, f2 = (filtered[0] + sp[S_BIAS] + drift[0], filtered[1] + sp[S_BIAS + 1] + drift[1],
+                  filtered[2] + sp[S_BIAS + 2] + drift[2])
+    n0, n1, n2 = (filtered[3] + sp[S_BIAS + 3] + drift[3], filtered[4] + sp[S_BIAS + 4] + drift[4],
+                  filtered[5] + sp[S_BIAS + 5] + drift[5])
+    for r in range(3):
+        out[r] = R[r, 0] * f0 + R[r, 1] * f1 + R[r, 2] * f2
+        out[3 + r] = R[r, 0] * n0 + R[r, 1] * n1 + R[r, 2] * n2
+
+
+@kernel
+def filter_coefficient(cutoff_hz, dt):
+    """a = exp(−2π·cutoff_hz·dt); 0 (no memory) when the filter is off."""
+    return math.exp(-2.0 * math.pi * cutoff_hz * dt) if cutoff_hz > 0.0 else 0.0
+
+
+@kernel
+def sample_kernel(sp, contact, R, g, filtered_prev, has_prev, drift_prev, draws, dt, filtered, drift, measured):
+    """One sample of a sensor that is not ideal: filtered (sensor frame, before bias and
+    drift), drift and measured (base axes) written. draws = (noise (3), walk (6)) from the
+    generators, read only when noise_std > 0 / the drift walks."""
+    raw_kernel(sp, contact, R, g, filtered)
+    if sp[S_NOISE] > 0.0:
+        for k in range(3):
+            filtered[k] += draws[k]
+    if sp[S_CUTOFF] > 0.0 and has_prev:
+        b = 1.0 - filter_coefficient(sp[S_CUTOFF], dt)
+        for k in range(6):
+            filtered[k] = filtered_prev[k] + b * (filtered[k] - filtered_prev[k])
+    root_dt = math.sqrt(dt)
+    for k in range(6):
+        d = drift_prev[k]
+        if sp[S_DRIFTING] > 0.0:
+            d = d + sp[S_RATE + k] * dt
+            if sp[S_WALKING] > 0.0:
+                d = d + sp[S_WALK + k] * (root_dt * draws[3 + k])
+        drift[k] = d
+    measured_kernel(sp, filtered, drift, R, measured)
+
+
+def _float64(x) -> np.ndarray:
+    return x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
 
 
 def tool_wrench(params: SensorParams, rotation: np.ndarray, gravity: np.ndarray) -> np.ndarray:
     """The tool's weight as the sensor reads it (6,), sensor frame: F = −m·Rᵀ·g, τ = c × F."""
-    fx, fy, fz = (-params.tool_mass * np.asarray(rotation, dtype=float).T.dot(np.asarray(gravity, dtype=float))).tolist()
-    cx, cy, cz = params.tool_com
-    # c × F written out: np.cross costs ~30 µs on 3-vectors (its general axis handling), this ~1 µs
-    return np.array([fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx])
+    out = np.zeros(6)
+    tool_wrench_kernel(params.array, _float64(rotation), _float64(gravity).reshape(3), out)
+    return out
 
 
 def _raw(params: SensorParams, inputs: SensorInputs) -> np.ndarray:
     """Contact wrench plus tool weight, sensor frame, before noise."""
-    R = np.asarray(inputs.rotation, dtype=float)
-    w = _rotate(R.T, np.asarray(inputs.contact, dtype=float).reshape(6))
-    return w + tool_wrench(params, R, inputs.gravity) if params.tool_mass > 0.0 else w
+    out = np.empty(6)
+    raw_kernel(params.array, _float64(inputs.contact).reshape(6), _float64(inputs.rotation),
+               _float64(inputs.gravity).reshape(3), out)
+    return out
 
 
 def _measured(params: SensorParams, filtered: np.ndarray, drift: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-    return _rotate(np.asarray(rotation, dtype=float), filtered + params.arrays[0] + drift)
+    out = np.empty(6)
+    measured_kernel(params.array, filtered, drift, _float64(rotation), out)
+    return out
+
+
+def draws(state: SensorState, params: SensorParams) -> np.ndarray:
+    """(noise (3), walk (6)) for the next sample, drawn from the state's generators as the
+    sensor needs them (NO_DRAWS when it needs none)."""
+    _bias, _rate, _walk, _drifting, walking = params.arrays
+    if params.noise_std <= 0.0 and not walking:
+        return NO_DRAWS
+    out = np.zeros(9)
+    if params.noise_std > 0.0:
+        out[:3] = state.rng.normal(0.0, params.noise_std, 3)
+    if walking:
+        out[3:] = state.drift_rng.standard_normal(6)
+    return out
 
 
 def initial_sensor_state(params: SensorParams, inputs: Optional[SensorInputs] = None) -> SensorState:
@@ -184,28 +287,16 @@ def read(state: SensorState) -> np.ndarray:
     return state.measured.copy()
 
 
-def filter_coefficient(cutoff_hz: float, dt: float) -> float:
-    """a = exp(−2π·cutoff_hz·dt); 0 (no memory) when the filter is off."""
-    return math.exp(-2.0 * math.pi * cutoff_hz * dt) if cutoff_hz > 0.0 else 0.0
-
-
 def step(state: SensorState, inputs: SensorInputs, params: SensorParams,
          dt: float) -> Tuple[SensorState, np.ndarray]:
     """Sample after a period dt: (new state, measured wrench (6,), base axes)."""
     if params.ideal:  # the exact contact wrench (no rotation round trip); the filter forgets
         measured = np.array(inputs.contact, dtype=float).reshape(6)
         return SensorState(None, state.drift, measured, state.rng, state.drift_rng), measured.copy()
-    raw = _raw(params, inputs)
-    if params.noise_std > 0.0:
-        raw[:3] += state.rng.normal(0.0, params.noise_std, 3)
-    if params.cutoff_hz > 0.0 and state.filtered is not None:
-        a = filter_coefficient(params.cutoff_hz, dt)
-        raw = state.filtered + (1.0 - a) * (raw - state.filtered)
-    drift = state.drift
-    _bias, rate, walk, drifting, walking = params.arrays
-    if drifting:
-        drift = drift + rate * dt
-        if walking:
-            drift = drift + walk * (math.sqrt(dt) * state.drift_rng.standard_normal(6))
-    measured = _measured(params, raw, drift, inputs.rotation)
-    return SensorState(raw, drift, measured, state.rng, state.drift_rng), measured.copy()
+    random = draws(state, params)
+    filtered, drift, measured = np.empty(6), np.empty(6), np.empty(6)
+    previous = state.filtered
+    sample_kernel(params.array, _float64(inputs.contact).reshape(6), _float64(inputs.rotation),
+                  _float64(inputs.gravity).reshape(3), previous if previous is not None else NO_DRAWS,
+                  previous is not None, state.drift, random, float(dt), filtered, drift, measured)
+    return SensorState(filtered, drift, measured, state.rng, state.drift_rng), measured.copy()

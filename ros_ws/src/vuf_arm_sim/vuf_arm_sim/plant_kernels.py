@@ -1,0 +1,421 @@
+"""The compiled plant step (numba): what `Plant.step` does in one call (plant.py documents the
+method; equation numbers there). Everything runs on float64 arrays:
+
+- ``chain``: the arm's `vuf_description.rbd` joint array;
+- ``P`` (P_SIZE): the arm's constants (friction, effort limits, reach, gravity, tool frame);
+- ``A`` (A_SIZE): one `PlantParams` (integrator, substeps, switches, environment, sensor);
+- ``out`` (O_SIZE): the new q, q̇, applied τ, measured and true wrench, tool pose and twist,
+  the sensor's new filter and drift, and q̇ where a speed reflex tripped.
+
+The contact law (environment.contact_kernel), the sensor sample (sensor.sample_kernel) and
+the dynamics (rbd) are the same kernels the Python API calls: one copy of each.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from vuf_description.rbd import (SCRATCH_EXTRA, SCRATCH_SIZE, WORLD_SIZE, aba_world, crba_world, frame_world,
+                                 gravity_world, world_model)
+from vuf_msgs_py.jit import kernel
+
+from .environment import ENV_C_E, ENV_MU, ENV_SIZE, ENV_V_TANGENTIAL, contact_kernel, stiffness_kernel, \
+    surface_kernel
+from .sensor import S_IDEAL, SENSOR_SIZE, sample_kernel
+
+NJ = 6
+# P: the arm's constants
+P_B, P_FC, P_FC_VS, P_INV_VS, P_EFFORT, P_REACH, P_GRAVITY, P_FRAME = 0, 6, 12, 18, 19, 25, 26, 29
+P_SIZE = 42
+# A: one PlantParams
+(A_INTEGRATOR, A_SUBSTEPS, A_MAX_JOINT_STEP, A_CONTACT_SUBSTEPS, A_MAX_SUBSTEPS, A_FRICTION, A_GRAVITY,
+ A_CLAMP) = range(8)
+A_ENV = 8
+A_SENSOR = A_ENV + ENV_SIZE
+A_SIZE = A_SENSOR + SENSOR_SIZE
+RK4, RK3, EULER = 0, 1, 2
+# out
+O_Q, O_QD, O_TAU, O_WRENCH, O_TRUE, O_P, O_R, O_V, O_FILTERED, O_DRIFT, O_SENSOR, O_TRIP_QD = \
+    0, 6, 12, 18, 24, 30, 33, 42, 48, 54, 60, 66
+O_SIZE = 72
+NO_TRIP, FORCE_TRIP, SPEED_TRIP = 0, 1, 2
+_WORK = WORLD_SIZE * NJ + SCRATCH_SIZE * NJ + SCRATCH_EXTRA + 36 + 9 + 3 + 9 * NJ + 12 * 6
+
+
+@kernel
+def _workspace():
+    """One allocation per step, carved into (world, scratch, J, Rf, pf, vec, stages). vec rows:
+    0 applied τ, 1 right-hand side, 2 −F(q̇), 3 armature, 4 q̈ / w, 5 u, 6 j_y, 7 gravity
+    (zero | the stages'), 8 zero; stages rows: 0-3 RK stages, 4 X, 5 the stage's state."""
+    w = np.empty(_WORK)
+    a = WORLD_SIZE * NJ
+    b = a + SCRATCH_SIZE * NJ + SCRATCH_EXTRA
+    return (w[0:a], w[a:b], w[b:b + 36].reshape((6, NJ)), w[b + 36:b + 45].reshape((3, 3)), w[b + 45:b + 48],
+            w[b + 48:b + 48 + 9 * NJ].reshape((9, NJ)), w[b + 48 + 9 * NJ:_WORK].reshape((6, 12)))
+
+
+@kernel
+def _tool(chain, P, q, world, J, Rf, pf):
+    """world at q, and the tool's placement and Jacobian from it."""
+    world_model(chain, q, world)
+    frame_world(P[P_FRAME:P_SIZE], world, NJ, Rf, pf, J)
+
+
+@kernel
+def _row_dot(J, r, qd):
+    s = 0.0
+    for j in range(NJ):
+        s += J[r, j] * qd[j]
+    return s
+
+
+@kernel
+def _gravity(P, A, on, g):
+    """g = the arm's gravity when `on` and gravity is switched on in A, else zero."""
+    for r in range(3):
+        g[r] = P[P_GRAVITY + r] if on and A[A_GRAVITY] > 0.0 else 0.0
+
+
+@kernel
+def _acceleration(chain, P, env, q, qd, t, tau, g, ws, qdd):
+    """q̈ of the rigid-body part with τ and the normal contact force at (q, q̇, t)."""
+    world, scratch, J, Rf, pf, vec, _stages = ws
+    _tool(chain, P, q, world, J, Rf, pf)
+    xd, yd = 0.0, 0.0
+    if env[ENV_C_E] > 0.0:  # only the damper needs the tool velocity
+        xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
+    f = contact_kernel(env, pf[0], pf[1], xd, yd, t)[0]
+    applied, zero = vec[0], vec[8]
+    for j in range(NJ):
+        applied[j] = tau[j] - f * J[0, j] if f > 0.0 else tau[j]
+        zero[j] = 0.0
+    aba_world(chain, world, g, qd, applied, zero, qdd, scratch)
+
+
+@kernel
+def _stage(chain, P, env, X, t, tau, g, ws, K):
+    """K = X' = (q̇, q̈) at X = (q, q̇)."""
+    for j in range(NJ):
+        K[j] = X[NJ + j]
+    _acceleration(chain, P, env, X[:NJ], X[NJ:], t, tau, g, ws, K[NJ:])
+
+
+@kernel
+def _runge_kutta(chain, P, env, method, q, qd, t, h, tau, g, ws):
+    """One classic RK4 (or Kutta's third-order) step of (q, q̇) in place."""
+    stages = ws[6]
+    X, Y = stages[4], stages[5]
+    X[:NJ], X[NJ:] = q, qd
+    hh = 0.5 * h
+    _stage(chain, P, env, X, t, tau, g, ws, stages[0])
+    for r in range(12):
+        Y[r] = X[r] + hh * stages[0, r]
+    _stage(chain, P, env, Y, t + hh, tau, g, ws, stages[1])
+    if method == RK4:
+        for r in range(12):
+            Y[r] = X[r] + hh * stages[1, r]
+        _stage(chain, P, env, Y, t + hh, tau, g, ws, stages[2])
+        for r in range(12):
+            Y[r] = X[r] + h * stages[2, r]
+        _stage(chain, P, env, Y, t + h, tau, g, ws, stages[3])
+        for r in range(12):
+            X[r] = X[r] + h * (stages[0, r] * (1.0 / 6.0) + stages[1, r] * (2.0 / 6.0)
+                               + stages[2, r] * (2.0 / 6.0) + stages[3, r] * (1.0 / 6.0))
+    else:
+        for r in range(12):
+            Y[r] = X[r] + h * (2.0 * stages[1, r] - stages[0, r])
+        _stage(chain, P, env, Y, t + h, tau, g, ws, stages[2])
+        for r in range(12):
+            X[r] = X[r] + h * (stages[0, r] * (1.0 / 6.0) + stages[1, r] * (4.0 / 6.0) + stages[2, r] * (1.0 / 6.0))
+    q[:], qd[:] = X[:NJ], X[NJ:]
+
+
+@kernel
+def _friction_linearised(P, qd, h, neg_f, armature):
+    """(−F(q̇), h·∂F/∂q̇) for F = b q̇ + f_c tanh(q̇/v_s)."""
+    for j in range(NJ):
+        th = math.tanh(qd[j] * P[P_INV_VS])
+        neg_f[j] = -(P[P_B + j] * qd[j] + P[P_FC + j] * th)
+        armature[j] = h * (P[P_B + j] + P[P_FC_VS + j] * (1.0 - th * th))
+
+
+@kernel
+def _euler(chain, P, A, env, q, qd, t, h, tau, g, ws):
+    """Semi-implicit Euler substep in place: q̇⁺ = q̇ + h (M + h·D)⁻¹(τ − f·J_xᵀ − F(q̇) − C q̇ − G),
+    q⁺ = q + h q̇⁺ (joint friction linearly implicit, as in `_dissipate`)."""
+    world, scratch, J, Rf, pf, vec, _stages = ws
+    rhs, neg_f, armature, qdd = vec[1], vec[2], vec[3], vec[4]
+    _tool(chain, P, q, world, J, Rf, pf)
+    xd, yd = 0.0, 0.0
+    if env[ENV_C_E] > 0.0:
+        xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
+    f = contact_kernel(env, pf[0], pf[1], xd, yd, t)[0]
+    friction = A[A_FRICTION] > 0.0
+    if friction:
+        _friction_linearised(P, qd, h, neg_f, armature)
+    for j in range(NJ):
+        rhs[j] = tau[j] - f * J[0, j] if f > 0.0 else tau[j]
+        if friction:
+            rhs[j] = rhs[j] + neg_f[j]
+        else:
+            armature[j] = 0.0
+    aba_world(chain, world, g, qd, rhs, armature, qdd, scratch)
+    for j in range(NJ):
+        qd[j] = qd[j] + h * qdd[j]
+        q[j] = q[j] + h * qd[j]
+
+
+@kernel
+def _dissipate(chain, P, env, qd, t, dt, joint_friction, ws):
+    """Linearly implicit Euler step of joint and tangential friction over dt, in place:
+    (M + dt·D) Δq̇ = dt·(−F(q̇) + j_y f_t), the rank-one tangential damping by Sherman–Morrison.
+    `ws` holds world and J at the step's final q."""
+    mu = env[ENV_MU]
+    if not (joint_friction or mu > 0.0):
+        return
+    world, scratch, J, _Rf, pf, vec, _stages = ws
+    rhs, armature, w, u, zero, j_y = vec[1], vec[3], vec[4], vec[5], vec[8], vec[6]
+    if joint_friction:
+        _friction_linearised(P, qd, dt, rhs, armature)
+    for j in range(NJ):
+        zero[j] = 0.0
+        j_y[j] = J[1, j]
+        if not joint_friction:
+            rhs[j], armature[j] = 0.0, 0.0
+    c_t = 0.0
+    if mu > 0.0:
+        xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
+        f, f_t, _x_e, _xe_dot = contact_kernel(env, pf[0], pf[1], xd, yd, t)
+        if f > 0.0:
+            for j in range(NJ):
+                rhs[j] = rhs[j] + f_t * j_y[j]
+            v_t = env[ENV_V_TANGENTIAL]
+            sech = 1.0 / math.cosh(min(abs(yd) / v_t, 350.0))
+            c_t = mu * f * sech * sech / v_t
+    g = vec[7, :3]
+    g[:] = 0.0
+    aba_world(chain, world, g, zero, rhs, armature, w, scratch)
+    if c_t > 0.0:
+        # (A + g j_y j_yᵀ)⁻¹ r = w − u·g(j_y·w)/(1 + g j_y·u), u = A⁻¹ j_y
+        aba_world(chain, world, g, zero, j_y, armature, u, scratch)
+        gain = dt * c_t
+        jw, ju = 0.0, 0.0
+        for j in range(NJ):
+            jw += j_y[j] * w[j]
+            ju += j_y[j] * u[j]
+        s = gain * jw / (1.0 + gain * ju)
+        for j in range(NJ):
+            w[j] = w[j] - u[j] * s
+    for j in range(NJ):
+        qd[j] = qd[j] + dt * w[j]
+
+
+@kernel
+def _measure(env, qd, t, ws, out):
+    """True wrench (6,), tool position, rotation, twist into out from `ws` at the final q:
+    (f, x_e, in contact)."""
+    _world, _scratch, J, Rf, pf, _vec, _stages = ws
+    for r in range(6):
+        out[O_V + r] = _row_dot(J, r, qd)
+    for r in range(3):
+        out[O_P + r] = pf[r]
+        for k in range(3):
+            out[O_R + 3 * r + k] = Rf[r, k]
+    f, f_t, x_e, _xe_dot = contact_kernel(env, pf[0], pf[1], out[O_V], out[O_V + 1], t)
+    for r in range(6):
+        out[O_TRUE + r] = 0.0
+    if f > 0.0:
+        out[O_TRUE], out[O_TRUE + 1] = f, -f_t
+    return f, x_e, pf[0] > x_e
+
+
+@kernel
+def measure_state(chain, P, A, q, qd, t, out):
+    """`_measure` at (q, q̇, t) (Plant.observe and the sensor's rest state)."""
+    ws = _workspace()
+    _tool(chain, P, q, ws[0], ws[2], ws[3], ws[4])
+    return _measure(A[A_ENV:A_SENSOR], qd, t, ws, out)
+
+
+@kernel
+def dissipate_state(chain, P, A, q, qd, t, dt, joint_friction):
+    """`_dissipate` alone at (q, q̇, t), q̇ updated in place (Plant._dissipate)."""
+    ws = _workspace()
+    _tool(chain, P, q, ws[0], ws[2], ws[3], ws[4])
+    _dissipate(chain, P, A[A_ENV:A_SENSOR], qd, t, dt, joint_friction, ws)
+
+
+@kernel
+def _substeps(P, A, env, J, x, y, qd, t, dt):
+    """Substeps for this period: by joint speed, and contact_substeps when the tool may cross
+    the surface within the period (the penalty force has a kink there)."""
+    speed = math.sqrt(_row_dot_vec(qd, qd))
+    n = int(A[A_SUBSTEPS])
+    if speed * dt > n * A[A_MAX_JOINT_STEP]:
+        n = int(math.ceil(speed * dt / A[A_MAX_JOINT_STEP]))
+    contact_n = int(A[A_CONTACT_SUBSTEPS])
+    if contact_n > n:
+        x_e, dxe_dy, dxe_dt = surface_kernel(env, y, t)
+        gap = x - x_e
+        # cheap bound first: the gap cannot close or open by more than this in one period
+        if abs(gap) <= ((1.0 + abs(dxe_dy)) * P[P_REACH] * speed + abs(dxe_dt)) * dt:
+            xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
+            if (gap > 0.0) != (gap + (xd - dxe_dy * yd - dxe_dt) * dt > 0.0):
+                n = contact_n
+    return min(n, int(A[A_MAX_SUBSTEPS]))
+
+
+@kernel
+def _row_dot_vec(a, b):
+    s = 0.0
+    for j in range(a.shape[0]):
+        s += a[j] * b[j]
+    return s
+
+
+@kernel
+def _may_trip(env, J, x, y, qd, t, dt, limit):
+    """Whether the force could reach `limit` within this period (at twice the present
+    penetration rate, a margin for acceleration within the period)."""
+    xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
+    x_e, dxe_dy, dxe_dt = surface_kernel(env, y, t)
+    rate = max(xd - dxe_dy * yd - dxe_dt, 0.0)
+    penetration = x - x_e + 2.0 * dt * rate
+    return penetration > 0.0 and stiffness_kernel(env, t) * penetration + env[ENV_C_E] * rate >= limit
+
+
+@kernel
+def _speed_over(qd, limits):
+    for j in range(NJ):
+        if abs(qd[j]) > limits[j]:
+            return True
+    return False
+
+
+@kernel
+def _reflex(chain, P, env, q, qd, t, force_limit, speed_limits, ws):
+    """(trip, f) of the protective stop's reflexes at (q, q̇, t) (protective_stop.py)."""
+    world, _scratch, J, Rf, pf, _vec, _stages = ws
+    _tool(chain, P, q, world, J, Rf, pf)
+    xd, yd = 0.0, 0.0
+    if env[ENV_C_E] > 0.0:
+        xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
+    f = contact_kernel(env, pf[0], pf[1], xd, yd, t)[0]
+    if f > force_limit:
+        return FORCE_TRIP, f
+    return (SPEED_TRIP if _speed_over(qd, speed_limits) else NO_TRIP), f
+
+
+@kernel
+def _integrate(chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits,
+               ws, out):
+    """The period in n substeps from (q, q̇) (copied into out): (trip, f at the trip, braked)."""
+    env = A[A_ENV:A_SENSOR]
+    integrator = int(A[A_INTEGRATOR])
+    vec = ws[5]
+    g = vec[7, 3:6]
+    qn, qdn = out[O_Q:O_Q + NJ], out[O_QD:O_QD + NJ]
+    qn[:], qdn[:] = q, qd
+    h = dt / n
+    trip, trip_f = NO_TRIP, 0.0
+    zero_tau = vec[8]
+    for i in range(n):
+        _gravity(P, A, not braked, g)  # braked: the drive holds gravity, the command is ignored
+        applied = tau
+        if braked:
+            zero_tau[:] = 0.0
+            applied = zero_tau
+        if integrator == EULER:
+            _euler(chain, P, A, env, qn, qdn, t0 + i * h, h, applied, g, ws)
+        else:
+            _runge_kutta(chain, P, env, integrator, qn, qdn, t0 + i * h, h, applied, g, ws)
+        if braked:  # the brake's damping M/τ_b, exactly: q̇ ← q̇·exp(−h/τ_b)
+            decay = math.exp(-h / brake_tc)
+            for j in range(NJ):
+                qdn[j] = qdn[j] * decay
+        if guard_on and not braked and i < n - 1:
+            trip, trip_f = _reflex(chain, P, env, qn, qdn, t0 + (i + 1) * h, force_limit, speed_limits, ws)
+            if trip != NO_TRIP:
+                braked = True
+                out[O_TRIP_QD:O_TRIP_QD + NJ] = qdn
+    t = t0 + dt
+    world, scratch, J, Rf, pf, _vec, _stages = ws
+    _tool(chain, P, qn, world, J, Rf, pf)
+    _dissipate(chain, P, env, qdn, t, dt, A[A_FRICTION] > 0.0 and integrator != EULER, ws)
+    f, x_e, inside = _measure(env, qdn, t, ws, out)
+    if guard_on and not braked:  # tripped at the period's end: braked from the next
+        if f > force_limit:
+            trip, trip_f = FORCE_TRIP, f
+        elif _speed_over(qdn, speed_limits):
+            trip = SPEED_TRIP
+            out[O_TRIP_QD:O_TRIP_QD + NJ] = qdn
+    if braked:  # what the drive applied at the end: gravity held, the joints damped
+        M, G = vec[1:7], vec[0]
+        for r in range(3):
+            g[r] = P[P_GRAVITY + r]
+        gravity_world(chain, world, g, G)
+        crba_world(chain, world, M, scratch)
+        for j in range(NJ):
+            out[O_TAU + j] = G[j] - _row_dot(M, j, qdn) / brake_tc
+    else:
+        out[O_TAU:O_TAU + NJ] = tau
+    return trip, trip_f, braked, f, x_e, inside
+
+
+@kernel
+def _applied_torque(P, A, tau_cmd, tau):
+    """τ to apply (clamped to the effort limits if A says so; zero if not finite): valid."""
+    s = 0.0
+    for j in range(NJ):
+        s += tau_cmd[j]
+    if not math.isfinite(s):  # NaN or ±inf anywhere (or an overflow)
+        tau[:] = 0.0
+        return False
+    for j in range(NJ):
+        v, lim = tau_cmd[j], P[P_EFFORT + j]
+        tau[j] = v if A[A_CLAMP] == 0.0 or -lim <= v <= lim else (lim if v > 0.0 else -lim)
+    return True
+
+
+@kernel
+def plant_step(chain, P, A, q, qd, tau_cmd, t0, dt, sensor_in, has_filtered, guard_on, braked, force_limit,
+               brake_tc, speed_limits, out):
+    """One control period (Plant.step): out filled; returns (substeps, τ valid, trip, f at the
+    trip, braked, f, x_e, in contact). sensor_in = (filtered (6), drift (6), draws (9))."""
+    ws = _workspace()
+    tau = np.empty(NJ)
+    valid = _applied_torque(P, A, tau_cmd, tau)
+    env = A[A_ENV:A_SENSOR]
+    world, _scratch, J, Rf, pf, _vec, _stages = ws
+    _tool(chain, P, q, world, J, Rf, pf)
+    x, y = pf[0], pf[1]
+    n = _substeps(P, A, env, J, x, y, qd, t0, dt)
+    fine = min(int(A[A_CONTACT_SUBSTEPS]), int(A[A_MAX_SUBSTEPS]))
+    if guard_on and not braked and n < fine and _may_trip(env, J, x, y, qd, t0, dt, force_limit):
+        n = fine  # find the crossing within dt/n
+    trip, trip_f, braked_out, f, x_e, inside = _integrate(
+        chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits, ws, out)
+    if trip != NO_TRIP and n < fine:  # tripped unforeseen (a joint spun up): find it within dt/n
+        n = fine
+        trip, trip_f, braked_out, f, x_e, inside = _integrate(
+            chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits, ws, out)
+    _sense(P, A, sensor_in, has_filtered, dt, out)
+    return n, valid, trip, trip_f, braked_out, f, x_e, inside
+
+
+@kernel
+def _sense(P, A, sensor_in, has_filtered, dt, out):
+    """The sensor's sample of the true wrench at the final pose (sensor.sample_kernel)."""
+    sp = A[A_SENSOR:A_SIZE]
+    wrench = out[O_TRUE:O_TRUE + 6]
+    if sp[S_IDEAL] > 0.0:  # the exact contact wrench; filter and drift untouched
+        out[O_WRENCH:O_WRENCH + 6] = wrench
+        out[O_SENSOR:O_SENSOR + 6] = wrench
+        return
+    g = np.empty(3)
+    for r in range(3):
+        g[r] = P[P_GRAVITY + r] if A[A_GRAVITY] > 0.0 else 0.0
+    R = out[O_R:O_R + 9].reshape((3, 3))
+    sample_kernel(sp, wrench, R, g, sensor_in[0:6], has_filtered, sensor_in[6:12], sensor_in[12:21], dt,
+                  out[O_FILTERED:O_FILTERED + 6], out[O_DRIFT:O_DRIFT + 6], out[O_SENSOR:O_SENSOR + 6])
+    out[O_WRENCH:O_WRENCH + 6] = out[O_SENSOR:O_SENSOR + 6]
