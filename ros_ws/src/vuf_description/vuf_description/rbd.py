@@ -39,39 +39,37 @@ body i at the base origin is (m, h = m·c, I_o = R I_c Rᵀ + m(|c|²1 − c c�
 a its world axis and p its world origin.
 
 World level (`rbd_kernels`, allocation-free, for callers that run several per step): one
-``world`` array (WORLD_SIZE·n) filled once by ``world_model(chain, q, world)``, then
-``frame_world``, ``rnea_world``, ``gravity_world``, ``crba_world``, ``aba_world``,
-``kinetic_world``, ``potential_world`` read it, with a ``scratch`` array (SCRATCH_SIZE·n +
-SCRATCH_EXTRA) for their temporaries.
+``world = world_arrays(n)`` tuple filled once per q by ``world_model(chain, q, world)``, then
+``frame_world(frame, world, Rf, pf, J)``, ``rnea_world``, ``gravity_world``, ``crba_world``,
+``aba_world``, ``kinetic_world``, ``potential_world`` read it, with ``scratch =
+scratch_arrays(n)`` for their temporaries.
 """
 from __future__ import annotations
 
 import numpy as np
 from vuf_msgs_py.jit import kernel
 
-from .rbd_kernels import (AXIS, CHAIN_COLUMNS, COM, FRAME_COLUMNS, INERTIA, MASS, P0, R0, SCRATCH_EXTRA,
-                          SCRATCH_SIZE, WORLD_SIZE, aba_world, crba_world, forward_kinematics, frame_world,
-                          gravity_world, kinetic_world, placement_of_frame, potential_world, rnea_world,
-                          world_model, world_views)
+from .rbd_kernels import (AXIS, CHAIN_COLUMNS, COM, FRAME_COLUMNS, INERTIA, MASS, P0, R0, aba_world, crba_world,
+                          forward_kinematics, frame_world, gravity_world, kinetic_world, placement_of_frame,
+                          potential_world, rnea_world, scratch_arrays, world_arrays, world_model)
 
-__all__ = ["AXIS", "CHAIN_COLUMNS", "COM", "FRAME_COLUMNS", "INERTIA", "MASS", "P0", "R0", "SCRATCH_EXTRA",
-           "SCRATCH_SIZE", "WORLD_SIZE", "aba", "aba_world", "crba", "crba_world", "forward_kinematics",
-           "frame_jacobian", "frame_placement", "frame_world", "generalized_gravity", "gravity_world",
-           "kinetic_energy", "kinetic_world", "potential_energy", "potential_world", "rnea", "rnea_world",
-           "world_model", "world_views"]
+__all__ = ["AXIS", "CHAIN_COLUMNS", "COM", "FRAME_COLUMNS", "INERTIA", "MASS", "P0", "R0", "aba", "aba_world",
+           "crba", "crba_world", "forward_kinematics", "frame_jacobian", "frame_placement", "frame_world",
+           "generalized_gravity", "gravity_world", "kinetic_energy", "kinetic_world", "potential_energy",
+           "potential_world", "rnea", "rnea_world", "scratch_arrays", "world_arrays", "world_model"]
 
 
 @kernel
 def _world(chain, q):
-    """A fresh `world` array filled at q."""
-    world = np.empty(WORLD_SIZE * chain.shape[0])
+    """A new `world` filled at q."""
+    world = world_arrays(chain.shape[0])
     world_model(chain, q, world)
     return world
 
 
 @kernel
 def _scratch(n):
-    return np.empty(SCRATCH_SIZE * n + SCRATCH_EXTRA)
+    return scratch_arrays(n)
 
 
 @kernel
@@ -88,7 +86,7 @@ def frame_jacobian(chain, frame, q, J):
     """J (6, n) of the fixed `frame` at q, LOCAL_WORLD_ALIGNED: rows vx vy vz wx wy wz in base
     axes at the frame origin (Pinocchio's convention)."""
     Rf, pf = np.empty((3, 3)), np.empty(3)
-    frame_world(frame, _world(chain, q), chain.shape[0], Rf, pf, J)
+    frame_world(frame, _world(chain, q), Rf, pf, J)
 
 
 @kernel

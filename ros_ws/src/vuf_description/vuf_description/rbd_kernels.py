@@ -1,32 +1,37 @@
 """The allocation-free world-level kernels behind `vuf_description.rbd` (its docstring has the
 API and the conventions). A caller that runs many of them per step (the plant, the inner loop)
-keeps one ``world`` array (WORLD_SIZE·n floats: the joints' placements, axes, motion subspaces
-and bodies' inertias at the current q) and one ``scratch`` array (SCRATCH_SIZE·n + SCRATCH_EXTRA
-floats) and never allocates; `rbd`'s convenience kernels allocate both per call.
+keeps one ``world`` tuple (`world_arrays`: the joints' placements, axes, motion subspaces and
+bodies' inertias at the current q) and one ``scratch`` tuple (`scratch_arrays`) and never
+allocates; `rbd`'s convenience kernels allocate both per call. Tuples of arrays, not one flat
+array carved by reshapes: numba's reshape is a C call, ~100 of them per plant step cost µs.
 
-world layout (views by `world_views`): R (n,3,3), p (n,3), a (n,3) world axes, S (n,6) motion
-subspaces at the base origin, h (n,3) first moments m·c, Io (n,3,3) inertias about the origin.
+world = (R (n,3,3), p (n,3), a (n,3) world axes, S (n,6) motion subspaces at the base origin,
+h (n,3) first moments m·c, Io (n,3,3) inertias about the origin);
+scratch = (IA (n,6,6), rows (4,n,6), Du (2,n), vecs (4,6)).
 """
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from vuf_msgs_py.jit import kernel
 
 R0, P0, AXIS, MASS, COM, INERTIA = 0, 9, 12, 15, 16, 19
 CHAIN_COLUMNS = 28
 FRAME_COLUMNS = 13
-WORLD_SIZE = 33  # floats per joint in `world`
-SCRATCH_SIZE = 56  # floats per joint in `scratch` (ABA: IA 36, pA, U, c 6 each, D, u)
-SCRATCH_EXTRA = 24  # plus four 6-vectors
 
 
 @kernel
-def world_views(world, n):
-    """(R, p, a, S, h, Io) views into a flat `world` array of WORLD_SIZE·n floats."""
-    return (world[0:9 * n].reshape((n, 3, 3)), world[9 * n:12 * n].reshape((n, 3)),
-            world[12 * n:15 * n].reshape((n, 3)), world[15 * n:21 * n].reshape((n, 6)),
-            world[21 * n:24 * n].reshape((n, 3)), world[24 * n:33 * n].reshape((n, 3, 3)))
+def world_arrays(n):
+    """A new `world` tuple for n joints (filled by `world_model`)."""
+    return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 3)),
+            np.empty((n, 3, 3)))
+
+
+@kernel
+def scratch_arrays(n):
+    """A new `scratch` tuple for n joints (the recursions' temporaries)."""
+    return np.empty((n, 6, 6)), np.empty((4, n, 6)), np.empty((2, n)), np.empty((4, 6))
 
 
 @kernel
@@ -185,7 +190,7 @@ def motion_subspaces(p, a, S):
 @kernel
 def world_model(chain, q, world):
     """Fill `world` at q: joint placements, axes, subspaces and body inertias."""
-    R, p, a, S, h, Io = world_views(world, chain.shape[0])
+    R, p, a, S, h, Io = world
     forward_kinematics(chain, q, R, p)
     world_axes(chain, R, a)
     motion_subspaces(p, a, S)
@@ -193,9 +198,9 @@ def world_model(chain, q, world):
 
 
 @kernel
-def frame_world(frame, world, n, Rf, pf, J):
+def frame_world(frame, world, Rf, pf, J):
     """oMf (Rf, pf) and the LOCAL_WORLD_ALIGNED Jacobian J (6, n) of `frame` from `world`."""
-    R, p, a, _S, _h, _Io = world_views(world, n)
+    R, p, a, _S, _h, _Io = world
     placement_of_frame(frame, R, p, Rf, pf)
     jacobian_at(frame, p, a, pf, J)
 
@@ -206,10 +211,9 @@ def rnea_world(chain, world, gravity, qd, qdd, tau, scratch):
     A_i = A_(i−1) + Sᵢ q̈ᵢ + V_i × Sᵢ q̇ᵢ (A_(−1) = (−g, 0)), F_i = I_i A_i + V_i ×* I_i V_i,
     τᵢ = Sᵢ · Σ_(k≥i) F_k."""
     n = chain.shape[0]
-    _R, _p, _a, S, h, Io = world_views(world, n)
-    F = scratch[0:6 * n].reshape((n, 6))
-    V, A, Sqd, IV = scratch[6 * n:6 * n + 6], scratch[6 * n + 6:6 * n + 12], \
-        scratch[6 * n + 12:6 * n + 18], scratch[6 * n + 18:6 * n + 24]
+    _R, _p, _a, S, h, Io = world
+    F, vecs = scratch[1][0], scratch[3]
+    V, A, Sqd, IV = vecs[0], vecs[1], vecs[2], vecs[3]
     for r in range(6):
         V[r] = 0.0
         A[r] = -gravity[r] if r < 3 else 0.0
@@ -237,7 +241,7 @@ def rnea_world(chain, world, gravity, qd, qdd, tau, scratch):
 def gravity_world(chain, world, gravity, G):
     """G(q) on `world`: Gᵢ = −aᵢ · ((h̄ᵢ − m̄ᵢ pᵢ) × g), m̄, h̄ the mass and first moment of
     bodies i..n (the torque that holds them still, ∂V/∂qᵢ)."""
-    _R, p, a, _S, h, _Io = world_views(world, chain.shape[0])
+    _R, p, a, _S, h, _Io = world
     m, hx, hy, hz = 0.0, 0.0, 0.0, 0.0
     for i in range(chain.shape[0] - 1, -1, -1):
         m += chain[i, MASS]
@@ -254,11 +258,13 @@ def crba_world(chain, world, M, scratch):
     """M(q) on `world` (CRBA, Featherstone 6.2): composite inertias I^c_j of bodies j..n add
     up in base coordinates; M[i, j] = M[j, i] = Sᵢ · I^c_j Sⱼ for i ≤ j."""
     n = chain.shape[0]
-    _R, _p, _a, S, h, Io = world_views(world, n)
-    hc, Ic, F = scratch[0:3], scratch[3:12].reshape((3, 3)), scratch[12:18]
+    _R, _p, _a, S, h, Io = world
+    hc, Ic, F = scratch[3][0, :3], scratch[0][0, :3, :3], scratch[3][1]
     m = 0.0
-    for r in range(12):
-        scratch[r] = 0.0
+    for r in range(3):
+        hc[r] = 0.0
+        for k in range(3):
+            Ic[r, k] = 0.0
     for j in range(n - 1, -1, -1):
         m += chain[j, MASS]
         for r in range(3):
@@ -280,12 +286,10 @@ def aba_world(chain, world, gravity, qd, tau, armature, qdd, scratch):
     (M + diag(armature)) q̈ = τ − C q̇ − G. Articulated inertias IA (6×6) and bias forces pA of
     the children add to their parents untransformed (one frame for all)."""
     n = chain.shape[0]
-    _R, _p, _a, S, h, Io = world_views(world, n)
-    IA = scratch[0:36 * n].reshape((n, 6, 6))
-    pA, U = scratch[36 * n:42 * n].reshape((n, 6)), scratch[42 * n:48 * n].reshape((n, 6))
-    c, D, u = scratch[48 * n:54 * n].reshape((n, 6)), scratch[54 * n:55 * n], scratch[55 * n:56 * n]
-    b = 56 * n
-    V, Sqd, IV, A = scratch[b:b + 6], scratch[b + 6:b + 12], scratch[b + 12:b + 18], scratch[b + 18:b + 24]
+    _R, _p, _a, S, h, Io = world
+    IA, rows, Du, vecs = scratch
+    pA, U, c, D, u = rows[0], rows[1], rows[2], Du[0], Du[1]
+    V, Sqd, IV, A = vecs[0], vecs[1], vecs[2], vecs[3]
     for r in range(6):
         V[r] = 0.0
     for i in range(n):  # velocities, bias accelerations c = V × S q̇, each body's IA and pA
@@ -321,11 +325,13 @@ def aba_world(chain, world, gravity, qd, tau, armature, qdd, scratch):
         D[i], u[i] = d, tau[i] - s_pa
         if i == 0:
             continue
-        ud = u[i] / d
+        inv_d = 1.0 / d  # once: a division per entry would cost more than the update
+        ud = u[i] * inv_d
         for r in range(6):  # parent += IA − U Uᵀ/D and pA + Ia c + U u/D
             x = pA[i, r] + U[i, r] * ud
+            Ur = U[i, r] * inv_d
             for k in range(6):
-                Ia = IA[i, r, k] - U[i, r] * U[i, k] / d
+                Ia = IA[i, r, k] - Ur * U[i, k]
                 IA[i - 1, r, k] += Ia
                 x += Ia * c[i, k]
             pA[i - 1, r] += x
@@ -345,8 +351,8 @@ def aba_world(chain, world, gravity, qd, tau, armature, qdd, scratch):
 def kinetic_world(chain, world, qd, scratch):
     """½ Σ Vᵢ · Iᵢ Vᵢ = ½ q̇ᵀ M q̇ on `world` (J)."""
     n = chain.shape[0]
-    _R, _p, _a, S, h, Io = world_views(world, n)
-    V, IV = scratch[0:6], scratch[6:12]
+    _R, _p, _a, S, h, Io = world
+    V, IV = scratch[3][0], scratch[3][1]
     T = 0.0
     for r in range(6):
         V[r] = 0.0
@@ -362,7 +368,7 @@ def kinetic_world(chain, world, qd, scratch):
 @kernel
 def potential_world(chain, world, gravity):
     """−Σ mᵢ gᵀ cᵢ = −gᵀ Σ hᵢ on `world` (J), zero at the base origin."""
-    _R, _p, _a, _S, h, _Io = world_views(world, chain.shape[0])
+    _R, _p, _a, _S, h, _Io = world
     U = 0.0
     for i in range(chain.shape[0]):
         U -= gravity[0] * h[i, 0] + gravity[1] * h[i, 1] + gravity[2] * h[i, 2]
