@@ -47,8 +47,6 @@ from .sensor import SensorInputs, SensorParams, SensorState
 
 INTEGRATORS: Tuple[str, ...] = ("rk4", "rk3", "euler")
 _ZERO_GRAVITY = (0.0, 0.0, 0.0)
-_NO_SENSOR_INPUT = np.zeros(21)  # (filtered, drift, draws) of an ideal sensor: not read
-_NO_SENSOR_INPUT.flags.writeable = False
 _F64 = np.dtype(np.float64)
 
 
@@ -151,8 +149,8 @@ class PlantOutput:
 
 
 class Plant:
-    """Steps the arm (one compiled call per step). Stateless between calls: one Plant may
-    serve several runs."""
+    """Steps the arm (one compiled call per step). It keeps a workspace and the constants of
+    the last params and guard it stepped with: one Plant per thread."""
 
     def __init__(self, arm: Arm = DEFAULT_ARM) -> None:
         self.arm = arm
@@ -171,7 +169,12 @@ class Plant:
         self._P = P
         self._chain = self.dynamics.chain
         self._zeros = np.zeros(self.dynamics.nq)
-        self._limits: Tuple[tuple, np.ndarray] = ((), np.zeros(0))
+        self._key: Optional[tuple] = None  # what self._K was built for (`_constants`)
+        self._K = np.zeros(0)
+        # the step's workspace; it ends holding the tool kinematics at the new q, which the next
+        # step from that state reuses (the state's q is that very array, never modified)
+        self._work = np.zeros(pk.WORK_SIZE)
+        self._at: Optional[np.ndarray] = None
 
     # -- public -------------------------------------------------------------------------------
 
@@ -210,47 +213,55 @@ class Plant:
         if q.dtype != _F64 or qd.dtype != _F64:
             q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         sensor = state.sensor or self._rest_sensor(q, qd, t0, params)
-        sp = params.sensor
-        if sp.ideal:
-            sensor_in, has_filtered = _NO_SENSOR_INPUT, False
-        else:
-            has_filtered = sensor.filtered is not None
-            sensor_in = np.concatenate((sensor.filtered if has_filtered else self._zeros, sensor.drift,
-                                        ft_sensor.draws(sensor, sp)))
-        if guard is None:
-            guarded, braked, limit, tau_b, speeds = False, False, math.inf, 1.0, self._zeros
-        else:
-            guarded, braked, limit, tau_b = True, guard.braked, guard.force_limit, guard.brake_time_constant
-            speeds = self._speed_limits(guard.speed_limits)
         out = np.empty(pk.O_SIZE)
+        ideal = params.sensor.ideal
+        has_filtered = False
+        if not ideal:
+            has_filtered = sensor.filtered is not None
+            if has_filtered:
+                out[pk.O_SENSOR_IN:pk.O_SENSOR_IN + 6] = sensor.filtered
+            out[pk.O_SENSOR_IN + 6:pk.O_SENSOR_IN + 12] = sensor.drift
+            out[pk.O_SENSOR_IN + 12:pk.O_SENSOR_IN + 21] = ft_sensor.draws(sensor, params.sensor)
+        known, self._at = q is self._at, None  # self._work holds the kinematics at self._at
         n, valid, trip, trip_f, braked, f, x_e, inside = pk.plant_step(
-            self._chain, self._P, params.array, q, qd, tau, float(t0), float(dt), sensor_in, has_filtered,
-            guarded, braked, float(limit), float(tau_b), speeds, out)
+            self._constants(params, guard), self._work, q, qd, tau, float(t0), float(dt), guard is not None,
+            guard is not None and guard.braked, has_filtered, known, out)
         t = t0 + dt
-        q, qd, measured = out[pk.O_Q:pk.O_Q + 6], out[pk.O_QD:pk.O_QD + 6], out[pk.O_SENSOR:pk.O_SENSOR + 6]
-        if sp.ideal:  # the filter forgets, the drift is untouched
+        q, qd, measured = out[pk.O_Q:pk.O_Q + 6], out[pk.O_QD:pk.O_QD + 6], out[pk.O_WRENCH:pk.O_WRENCH + 6]
+        self._at = q
+        # the state's reading is the output's wrench (one array: neither may be modified in place)
+        if ideal:  # the filter forgets, the drift is untouched
             sensor = SensorState(None, sensor.drift, measured, sensor.rng, sensor.drift_rng)
         else:
             sensor = SensorState(out[pk.O_FILTERED:pk.O_FILTERED + 6], out[pk.O_DRIFT:pk.O_DRIFT + 6], measured,
                                  sensor.rng, sensor.drift_rng)
-        tripped = "" if trip == pk.NO_TRIP else force_reason(trip_f, limit) if trip == pk.FORCE_TRIP else \
-            speed_reason(out[pk.O_TRIP_QD:pk.O_TRIP_QD + 6].tolist(), guard.speed_limits)
+        tripped = "" if trip == pk.NO_TRIP else force_reason(trip_f, guard.force_limit) if trip == pk.FORCE_TRIP \
+            else speed_reason(out[pk.O_TRIP_QD:pk.O_TRIP_QD + 6].tolist(), guard.speed_limits)
         return PlantState(t, q, qd, sensor), PlantOutput(
-            t, q, qd, out[pk.O_TAU:pk.O_TAU + 6], out[pk.O_WRENCH:pk.O_WRENCH + 6], out[pk.O_TRUE:pk.O_TRUE + 6], f,
-            out[pk.O_P:pk.O_P + 3], out[pk.O_R:pk.O_R + 9].reshape(3, 3), out[pk.O_V:pk.O_V + 6], x_e, inside, n,
-            valid, tripped, braked)
+            t, q, qd, out[pk.O_TAU:pk.O_TAU + 6], measured, out[pk.O_TRUE:pk.O_TRUE + 6], f, out[pk.O_P:pk.O_P + 3],
+            out[pk.O_R:pk.O_R + 9].reshape(3, 3), out[pk.O_V:pk.O_V + 6], x_e, inside, n, valid, tripped, braked)
 
     # -- internals ----------------------------------------------------------------------------
 
-    def _speed_limits(self, limits: tuple) -> np.ndarray:
-        """The guard's joint speed limits as an array (cached: the guard of a run keeps its tuple)."""
-        key, array = self._limits
-        if limits is not key:
-            array = np.array(limits, dtype=float)
-            if array.shape != self._zeros.shape:
-                raise ValueError(f"guard.speed_limits must have {self._zeros.shape[0]} values, got {limits!r}")
-            self._limits = (limits, array)
-        return array
+    def _constants(self, params: PlantParams, guard: Optional[StopGuard]) -> np.ndarray:
+        """The step's constant array K (plant_kernels): chain, arm, params, guard limits; rebuilt
+        only when the params object or the guard's limits change (a run keeps them)."""
+        limits = (math.inf, 1.0, None) if guard is None else \
+            (guard.force_limit, guard.brake_time_constant, guard.speed_limits)
+        key = self._key
+        if key is not None and params is key[0] and limits[2] is key[3] and limits[:2] == key[1:3]:
+            return self._K
+        K = np.empty(pk.K_SIZE)
+        K[:pk.K_P] = self._chain.ravel()
+        K[pk.K_P:pk.K_A] = self._P
+        K[pk.K_A:pk.K_GUARD] = params.array
+        K[pk.K_GUARD:pk.K_GUARD + 2] = limits[:2]
+        speeds = self._zeros if limits[2] is None else np.asarray(limits[2], dtype=float)
+        if speeds.shape != self._zeros.shape:
+            raise ValueError(f"guard.speed_limits must have {self._zeros.shape[0]} values, got {limits[2]!r}")
+        K[pk.K_GUARD + 2:] = speeds
+        self._K, self._key = K, (params, *limits)
+        return K
 
     def _gravity(self, params: PlantParams) -> np.ndarray:
         """g (3,) in base axes as the sensor's tool feels it: the arm's, zero with gravity off."""

@@ -4,8 +4,11 @@ method; equation numbers there). Everything runs on float64 arrays:
 - ``chain``: the arm's `vuf_description.rbd` joint array;
 - ``P`` (P_SIZE): the arm's constants (friction, effort limits, reach, gravity, tool frame);
 - ``A`` (A_SIZE): one `PlantParams` (integrator, substeps, switches, environment, sensor);
+- ``K`` (K_SIZE): chain, P, A and the guard's limits in one array (`plant_step` takes few
+  arguments: numba's dispatch costs ~0.1 µs per array argument);
 - ``out`` (O_SIZE): the new q, q̇, applied τ, measured and true wrench, tool pose and twist,
-  the sensor's new filter and drift, and q̇ where a speed reflex tripped.
+  the sensor's new filter and drift, q̇ where a speed reflex tripped; and, written by the
+  caller, the sensor's previous filter and drift and the generators' draws (O_SENSOR_IN).
 
 The contact law (environment.contact_kernel), the sensor sample (sensor.sample_kernel) and
 the dynamics (rbd) are the same kernels the Python API calls: one copy of each.
@@ -15,8 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from vuf_description.rbd import (SCRATCH_EXTRA, SCRATCH_SIZE, WORLD_SIZE, aba_world, crba_world, frame_world,
-                                 gravity_world, world_model)
+from vuf_description.rbd import CHAIN_COLUMNS, aba_world, crba_world, frame_world, gravity_world, world_model
 from vuf_msgs_py.jit import kernel
 
 from .environment import ENV_C_E, ENV_MU, ENV_SIZE, ENV_V_TANGENTIAL, contact_kernel, stiffness_kernel, \
@@ -35,30 +37,38 @@ A_SENSOR = A_ENV + ENV_SIZE
 A_SIZE = A_SENSOR + SENSOR_SIZE
 RK4, RK3, EULER = 0, 1, 2
 # out
-O_Q, O_QD, O_TAU, O_WRENCH, O_TRUE, O_P, O_R, O_V, O_FILTERED, O_DRIFT, O_SENSOR, O_TRIP_QD = \
+O_Q, O_QD, O_TAU, O_WRENCH, O_TRUE, O_P, O_R, O_V, O_FILTERED, O_DRIFT, O_TRIP_QD, O_SENSOR_IN = \
     0, 6, 12, 18, 24, 30, 33, 42, 48, 54, 60, 66
-O_SIZE = 72
+O_SIZE = 87
+# K: chain (NJ × CHAIN_COLUMNS), P, A, guard (force limit, brake time constant, NJ speed limits)
+K_P = NJ * CHAIN_COLUMNS
+K_A = K_P + P_SIZE
+K_GUARD = K_A + A_SIZE
+K_SIZE = K_GUARD + 2 + NJ
 NO_TRIP, FORCE_TRIP, SPEED_TRIP = 0, 1, 2
-_WORK = WORLD_SIZE * NJ + SCRATCH_SIZE * NJ + SCRATCH_EXTRA + 36 + 9 + 3 + 9 * NJ + 12 * 6
+
+
+WORK_SIZE = 3 * NJ * 9 + 4 * NJ * 3 + 14 * NJ * 6 + 9 * NJ + 6 * 12
 
 
 @kernel
-def _workspace():
-    """One allocation per step, carved into (world, scratch, J, Rf, pf, vec, stages). vec rows:
-    0 applied τ, 1 right-hand side, 2 −F(q̇), 3 armature, 4 q̈ / w, 5 u, 6 j_y, 7 gravity
-    (zero | the stages'), 8 zero; stages rows: 0-3 RK stages, 4 X, 5 the stage's state."""
-    w = np.empty(_WORK)
-    a = WORLD_SIZE * NJ
-    b = a + SCRATCH_SIZE * NJ + SCRATCH_EXTRA
-    return (w[0:a], w[a:b], w[b:b + 36].reshape((6, NJ)), w[b + 36:b + 45].reshape((3, 3)), w[b + 45:b + 48],
-            w[b + 48:b + 48 + 9 * NJ].reshape((9, NJ)), w[b + 48 + 9 * NJ:_WORK].reshape((6, 12)))
+def _workspace(work):
+    """(world, scratch, J, Rf, pf, vec, stages) carved from the flat `work` (WORK_SIZE): arrays
+    of one shape are slices of one block along its first axis (few reshapes: a C call each).
+    vec rows: 0 applied τ, 1 right-hand side, 2 −F(q̇), 3 armature, 4 q̈ / w, 5 u, 6 j_y,
+    7 gravity (zero | the stages'), 8 zero; stages rows: 0-3 RK stages, 4 X, 5 the stage's state."""
+    a, b, c, d = 3 * NJ * 9, 3 * NJ * 9 + 4 * NJ * 3, 3 * NJ * 9 + 4 * NJ * 3 + 14 * NJ * 6, WORK_SIZE - 72
+    b33, b3, b6 = work[0:a].reshape((3, NJ, 3, 3)), work[a:b].reshape((4, NJ, 3)), work[b:c].reshape((14, NJ, 6))
+    world = (b33[0], b3[0], b3[1], b6[6], b3[2], b33[1])  # R, p, a, S, h, Io (rbd_kernels)
+    scratch = (b6[0:6], b6[8:12], b6[12, 4:6], b6[12, 0:4])  # IA, rows, Du, vecs
+    return world, scratch, b6[7], b33[2, 0], b3[3, 0], work[c:d].reshape((9, NJ)), work[d:].reshape((6, 12))
 
 
-@kernel
+@kernel(inline="always")
 def _tool(chain, P, q, world, J, Rf, pf):
     """world at q, and the tool's placement and Jacobian from it."""
     world_model(chain, q, world)
-    frame_world(P[P_FRAME:P_SIZE], world, NJ, Rf, pf, J)
+    frame_world(P[P_FRAME:P_SIZE], world, Rf, pf, J)
 
 
 @kernel
@@ -69,18 +79,20 @@ def _row_dot(J, r, qd):
     return s
 
 
-@kernel
+@kernel(inline="always")
 def _gravity(P, A, on, g):
     """g = the arm's gravity when `on` and gravity is switched on in A, else zero."""
     for r in range(3):
         g[r] = P[P_GRAVITY + r] if on and A[A_GRAVITY] > 0.0 else 0.0
 
 
-@kernel
-def _acceleration(chain, P, env, q, qd, t, tau, g, ws, qdd):
-    """q̈ of the rigid-body part with τ and the normal contact force at (q, q̇, t)."""
+@kernel(inline="always")
+def _acceleration(chain, P, env, q, qd, t, tau, g, ws, qdd, known):
+    """q̈ of the rigid-body part with τ and the normal contact force at (q, q̇, t); `known`:
+    ws already holds the kinematics at q."""
     world, scratch, J, Rf, pf, vec, _stages = ws
-    _tool(chain, P, q, world, J, Rf, pf)
+    if not known:
+        _tool(chain, P, q, world, J, Rf, pf)
     xd, yd = 0.0, 0.0
     if env[ENV_C_E] > 0.0:  # only the damper needs the tool velocity
         xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
@@ -92,45 +104,46 @@ def _acceleration(chain, P, env, q, qd, t, tau, g, ws, qdd):
     aba_world(chain, world, g, qd, applied, zero, qdd, scratch)
 
 
-@kernel
-def _stage(chain, P, env, X, t, tau, g, ws, K):
+@kernel(inline="always")
+def _stage(chain, P, env, X, t, tau, g, ws, K, known):
     """K = X' = (q̇, q̈) at X = (q, q̇)."""
     for j in range(NJ):
         K[j] = X[NJ + j]
-    _acceleration(chain, P, env, X[:NJ], X[NJ:], t, tau, g, ws, K[NJ:])
+    _acceleration(chain, P, env, X[:NJ], X[NJ:], t, tau, g, ws, K[NJ:], known)
 
 
-@kernel
-def _runge_kutta(chain, P, env, method, q, qd, t, h, tau, g, ws):
-    """One classic RK4 (or Kutta's third-order) step of (q, q̇) in place."""
+@kernel(inline="always")
+def _runge_kutta(chain, P, env, method, q, qd, t, h, tau, g, ws, known):
+    """One classic RK4 (or Kutta's third-order) step of (q, q̇) in place (`known`: ws holds
+    the kinematics at q)."""
     stages = ws[6]
     X, Y = stages[4], stages[5]
     X[:NJ], X[NJ:] = q, qd
     hh = 0.5 * h
-    _stage(chain, P, env, X, t, tau, g, ws, stages[0])
+    _stage(chain, P, env, X, t, tau, g, ws, stages[0], known)
     for r in range(12):
         Y[r] = X[r] + hh * stages[0, r]
-    _stage(chain, P, env, Y, t + hh, tau, g, ws, stages[1])
+    _stage(chain, P, env, Y, t + hh, tau, g, ws, stages[1], False)
     if method == RK4:
         for r in range(12):
             Y[r] = X[r] + hh * stages[1, r]
-        _stage(chain, P, env, Y, t + hh, tau, g, ws, stages[2])
+        _stage(chain, P, env, Y, t + hh, tau, g, ws, stages[2], False)
         for r in range(12):
             Y[r] = X[r] + h * stages[2, r]
-        _stage(chain, P, env, Y, t + h, tau, g, ws, stages[3])
+        _stage(chain, P, env, Y, t + h, tau, g, ws, stages[3], False)
         for r in range(12):
             X[r] = X[r] + h * (stages[0, r] * (1.0 / 6.0) + stages[1, r] * (2.0 / 6.0)
                                + stages[2, r] * (2.0 / 6.0) + stages[3, r] * (1.0 / 6.0))
     else:
         for r in range(12):
             Y[r] = X[r] + h * (2.0 * stages[1, r] - stages[0, r])
-        _stage(chain, P, env, Y, t + h, tau, g, ws, stages[2])
+        _stage(chain, P, env, Y, t + h, tau, g, ws, stages[2], False)
         for r in range(12):
             X[r] = X[r] + h * (stages[0, r] * (1.0 / 6.0) + stages[1, r] * (4.0 / 6.0) + stages[2, r] * (1.0 / 6.0))
     q[:], qd[:] = X[:NJ], X[NJ:]
 
 
-@kernel
+@kernel(inline="always")
 def _friction_linearised(P, qd, h, neg_f, armature):
     """(−F(q̇), h·∂F/∂q̇) for F = b q̇ + f_c tanh(q̇/v_s)."""
     for j in range(NJ):
@@ -139,13 +152,14 @@ def _friction_linearised(P, qd, h, neg_f, armature):
         armature[j] = h * (P[P_B + j] + P[P_FC_VS + j] * (1.0 - th * th))
 
 
-@kernel
-def _euler(chain, P, A, env, q, qd, t, h, tau, g, ws):
+@kernel(inline="always")
+def _euler(chain, P, A, env, q, qd, t, h, tau, g, ws, known):
     """Semi-implicit Euler substep in place: q̇⁺ = q̇ + h (M + h·D)⁻¹(τ − f·J_xᵀ − F(q̇) − C q̇ − G),
     q⁺ = q + h q̇⁺ (joint friction linearly implicit, as in `_dissipate`)."""
     world, scratch, J, Rf, pf, vec, _stages = ws
     rhs, neg_f, armature, qdd = vec[1], vec[2], vec[3], vec[4]
-    _tool(chain, P, q, world, J, Rf, pf)
+    if not known:
+        _tool(chain, P, q, world, J, Rf, pf)
     xd, yd = 0.0, 0.0
     if env[ENV_C_E] > 0.0:
         xd, yd = _row_dot(J, 0, qd), _row_dot(J, 1, qd)
@@ -165,7 +179,7 @@ def _euler(chain, P, A, env, q, qd, t, h, tau, g, ws):
         q[j] = q[j] + h * qd[j]
 
 
-@kernel
+@kernel(inline="always")
 def _dissipate(chain, P, env, qd, t, dt, joint_friction, ws):
     """Linearly implicit Euler step of joint and tangential friction over dt, in place:
     (M + dt·D) Δq̇ = dt·(−F(q̇) + j_y f_t), the rank-one tangential damping by Sherman–Morrison.
@@ -210,7 +224,7 @@ def _dissipate(chain, P, env, qd, t, dt, joint_friction, ws):
         qd[j] = qd[j] + dt * w[j]
 
 
-@kernel
+@kernel(inline="always")
 def _measure(env, qd, t, ws, out):
     """True wrench (6,), tool position, rotation, twist into out from `ws` at the final q:
     (f, x_e, in contact)."""
@@ -232,7 +246,7 @@ def _measure(env, qd, t, ws, out):
 @kernel
 def measure_state(chain, P, A, q, qd, t, out):
     """`_measure` at (q, q̇, t) (Plant.observe and the sensor's rest state)."""
-    ws = _workspace()
+    ws = _workspace(np.empty(WORK_SIZE))
     _tool(chain, P, q, ws[0], ws[2], ws[3], ws[4])
     return _measure(A[A_ENV:A_SENSOR], qd, t, ws, out)
 
@@ -240,12 +254,12 @@ def measure_state(chain, P, A, q, qd, t, out):
 @kernel
 def dissipate_state(chain, P, A, q, qd, t, dt, joint_friction):
     """`_dissipate` alone at (q, q̇, t), q̇ updated in place (Plant._dissipate)."""
-    ws = _workspace()
+    ws = _workspace(np.empty(WORK_SIZE))
     _tool(chain, P, q, ws[0], ws[2], ws[3], ws[4])
     _dissipate(chain, P, A[A_ENV:A_SENSOR], qd, t, dt, joint_friction, ws)
 
 
-@kernel
+@kernel(inline="always")
 def _substeps(P, A, env, J, x, y, qd, t, dt):
     """Substeps for this period: by joint speed, and contact_substeps when the tool may cross
     the surface within the period (the penalty force has a kink there)."""
@@ -273,7 +287,7 @@ def _row_dot_vec(a, b):
     return s
 
 
-@kernel
+@kernel(inline="always")
 def _may_trip(env, J, x, y, qd, t, dt, limit):
     """Whether the force could reach `limit` within this period (at twice the present
     penetration rate, a margin for acceleration within the period)."""
@@ -292,7 +306,7 @@ def _speed_over(qd, limits):
     return False
 
 
-@kernel
+@kernel(inline="always")
 def _reflex(chain, P, env, q, qd, t, force_limit, speed_limits, ws):
     """(trip, f) of the protective stop's reflexes at (q, q̇, t) (protective_stop.py)."""
     world, _scratch, J, Rf, pf, _vec, _stages = ws
@@ -306,10 +320,11 @@ def _reflex(chain, P, env, q, qd, t, force_limit, speed_limits, ws):
     return (SPEED_TRIP if _speed_over(qd, speed_limits) else NO_TRIP), f
 
 
-@kernel
+@kernel(inline="always")
 def _integrate(chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits,
-               ws, out):
-    """The period in n substeps from (q, q̇) (copied into out): (trip, f at the trip, braked)."""
+               ws, out, known):
+    """The period in n substeps from (q, q̇) (copied into out; `known`: ws holds the
+    kinematics at q): (trip, f at the trip, braked, f, x_e, in contact) at the end."""
     env = A[A_ENV:A_SENSOR]
     integrator = int(A[A_INTEGRATOR])
     vec = ws[5]
@@ -326,15 +341,17 @@ def _integrate(chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit
             zero_tau[:] = 0.0
             applied = zero_tau
         if integrator == EULER:
-            _euler(chain, P, A, env, qn, qdn, t0 + i * h, h, applied, g, ws)
+            _euler(chain, P, A, env, qn, qdn, t0 + i * h, h, applied, g, ws, known)
         else:
-            _runge_kutta(chain, P, env, integrator, qn, qdn, t0 + i * h, h, applied, g, ws)
+            _runge_kutta(chain, P, env, integrator, qn, qdn, t0 + i * h, h, applied, g, ws, known)
+        known = False
         if braked:  # the brake's damping M/τ_b, exactly: q̇ ← q̇·exp(−h/τ_b)
             decay = math.exp(-h / brake_tc)
             for j in range(NJ):
                 qdn[j] = qdn[j] * decay
         if guard_on and not braked and i < n - 1:
             trip, trip_f = _reflex(chain, P, env, qn, qdn, t0 + (i + 1) * h, force_limit, speed_limits, ws)
+            known = True  # the reflex left the kinematics at the new q
             if trip != NO_TRIP:
                 braked = True
                 out[O_TRIP_QD:O_TRIP_QD + NJ] = qdn
@@ -362,7 +379,7 @@ def _integrate(chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit
     return trip, trip_f, braked, f, x_e, inside
 
 
-@kernel
+@kernel(inline="always")
 def _applied_torque(P, A, tau_cmd, tau):
     """τ to apply (clamped to the effort limits if A says so; zero if not finite): valid."""
     s = 0.0
@@ -378,44 +395,47 @@ def _applied_torque(P, A, tau_cmd, tau):
 
 
 @kernel
-def plant_step(chain, P, A, q, qd, tau_cmd, t0, dt, sensor_in, has_filtered, guard_on, braked, force_limit,
-               brake_tc, speed_limits, out):
+def plant_step(K, work, q, qd, tau_cmd, t0, dt, guard_on, braked, has_filtered, known, out):
     """One control period (Plant.step): out filled; returns (substeps, τ valid, trip, f at the
-    trip, braked, f, x_e, in contact). sensor_in = (filtered (6), drift (6), draws (9))."""
-    ws = _workspace()
+    trip, braked, f, x_e, in contact). `work` (WORK_SIZE) ends holding the kinematics at the
+    new q; `known`: it holds them at q already (the previous step ended there)."""
+    chain = K[0:K_P].reshape((NJ, CHAIN_COLUMNS))
+    P, A, G = K[K_P:K_A], K[K_A:K_GUARD], K[K_GUARD:K_SIZE]
+    force_limit, brake_tc, speed_limits = G[0], G[1], G[2:]
+    ws = _workspace(work)
     tau = np.empty(NJ)
     valid = _applied_torque(P, A, tau_cmd, tau)
     env = A[A_ENV:A_SENSOR]
     world, _scratch, J, Rf, pf, _vec, _stages = ws
-    _tool(chain, P, q, world, J, Rf, pf)
+    if not known:
+        _tool(chain, P, q, world, J, Rf, pf)
     x, y = pf[0], pf[1]
     n = _substeps(P, A, env, J, x, y, qd, t0, dt)
     fine = min(int(A[A_CONTACT_SUBSTEPS]), int(A[A_MAX_SUBSTEPS]))
     if guard_on and not braked and n < fine and _may_trip(env, J, x, y, qd, t0, dt, force_limit):
         n = fine  # find the crossing within dt/n
     trip, trip_f, braked_out, f, x_e, inside = _integrate(
-        chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits, ws, out)
+        chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits, ws, out, True)
     if trip != NO_TRIP and n < fine:  # tripped unforeseen (a joint spun up): find it within dt/n
         n = fine
         trip, trip_f, braked_out, f, x_e, inside = _integrate(
-            chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits, ws, out)
-    _sense(P, A, sensor_in, has_filtered, dt, out)
+            chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit, brake_tc, speed_limits, ws, out, False)
+    _sense(P, A, has_filtered, dt, out)
     return n, valid, trip, trip_f, braked_out, f, x_e, inside
 
 
-@kernel
-def _sense(P, A, sensor_in, has_filtered, dt, out):
+@kernel(inline="always")
+def _sense(P, A, has_filtered, dt, out):
     """The sensor's sample of the true wrench at the final pose (sensor.sample_kernel)."""
     sp = A[A_SENSOR:A_SIZE]
     wrench = out[O_TRUE:O_TRUE + 6]
     if sp[S_IDEAL] > 0.0:  # the exact contact wrench; filter and drift untouched
         out[O_WRENCH:O_WRENCH + 6] = wrench
-        out[O_SENSOR:O_SENSOR + 6] = wrench
         return
     g = np.empty(3)
     for r in range(3):
         g[r] = P[P_GRAVITY + r] if A[A_GRAVITY] > 0.0 else 0.0
     R = out[O_R:O_R + 9].reshape((3, 3))
-    sample_kernel(sp, wrench, R, g, sensor_in[0:6], has_filtered, sensor_in[6:12], sensor_in[12:21], dt,
-                  out[O_FILTERED:O_FILTERED + 6], out[O_DRIFT:O_DRIFT + 6], out[O_SENSOR:O_SENSOR + 6])
-    out[O_WRENCH:O_WRENCH + 6] = out[O_SENSOR:O_SENSOR + 6]
+    previous = out[O_SENSOR_IN:O_SENSOR_IN + 21]
+    sample_kernel(sp, wrench, R, g, previous[0:6], has_filtered, previous[6:12], previous[12:21], dt,
+                  out[O_FILTERED:O_FILTERED + 6], out[O_DRIFT:O_DRIFT + 6], out[O_WRENCH:O_WRENCH + 6])
