@@ -5,7 +5,7 @@ Scenario: the task regime. The arm starts at the DESIGN §4 start pose and a joi
 gravity feed-forward (computed outside the timed region) presses the tool ~1.5 cm into the
 default incline (k_e = 320 N/m, f ≈ 5 N) while sliding along +y at 0.02 m/s. Default
 PlantParams (rk4, friction on, ideal sensor); the other integrators run the same closed loop
-for comparison. Budget (issue): physics <= 40 us of a <= 100 us closed-loop step.
+for comparison. Target (DESIGN §10, issue 14): plant step median <= 20 us.
 
 Prints one JSON line: median and 90th percentile of the per-step time over the run.
 `--accuracy` instead prints the force error of each integrator on the same closed loop
@@ -34,6 +34,7 @@ DT = 0.002
 STEPS = 2500  # 5 s of sim time
 KP = np.array([800.0, 800.0, 600.0, 100.0, 100.0, 40.0])
 KD = np.array([20.0, 20.0, 15.0, 2.0, 2.0, 0.5])
+BUDGET_US = 20.0  # DESIGN §10
 
 
 def _run(plant: Plant, params: PlantParams) -> dict:
@@ -135,8 +136,8 @@ def main() -> None:
         "integrator": params.integrator,
         "median_us": default["median_us"],
         "p90_us": default["p90_us"],
-        "budget_us": 40.0,
-        "within_budget": default["median_us"] <= 40.0,
+        "budget_us": BUDGET_US,
+        "within_budget": default["median_us"] <= BUDGET_US,
         "by_integrator": results,
         "steps": STEPS,
         "python": platform.python_version(),

@@ -12,12 +12,12 @@ One `Plant.step` integrates one period dt with τ held (no state outside `PlantS
    up to ~300 rad/s and the extra substeps keep the energy error ~1e-7;
 2. the dissipative part (joint friction F(q̇), tangential contact friction) as one linearly
    implicit Euler step over dt: (M + dt·D) Δq̇ = dt·(−F(q̇) + j_y f_t), D = ∂F/∂q̇ (plus the
-   rank-one tangential damping, by Sherman–Morrison). Pinocchio's ABA with armature dt·D
-   solves it, so the stiff smooth-Coulomb slope (up to ~10⁴ s⁻¹ on the wrist) never limits
+   rank-one tangential damping, by Sherman–Morrison). The ABA (vuf_description.rbd) with
+   armature dt·D solves it, so the stiff smooth-Coulomb slope (up to ~10⁴ s⁻¹ on the wrist) never limits
    the step.
 
 `euler` (semi-implicit Euler, friction linearly implicit inside the same ABA) is the cheap
-alternative, about half the cost. Measured (tests and bench/bench_physics.py): in a 5 s
+alternative, about two thirds of the cost. Measured (tests and bench/bench_physics.py): in a 5 s
 passive fall its energy drifts by 16-55 % even with adaptive substeps (explicit gyroscopic
 terms of the fast wrist; rk4: 1e-7), and in a PD-pressed slide on k_e = 320 N/m its force
 is 0.15 N off a converged reference where rk4's is 0.006 N. It is stable in pressed contact
