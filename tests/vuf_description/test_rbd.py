@@ -160,3 +160,38 @@ def test_the_same_source_runs_as_python_with_numba_disabled():
     rbd.frame_jacobian(chain.joints, chain.frame("tool0"), q, J)
     rbd.aba(chain.joints, chain.gravity, q, qd, np.ones(6), np.zeros(6), a)
     np.testing.assert_allclose(python, np.concatenate((M.ravel(), J.ravel(), a)), rtol=1e-12, atol=1e-12)
+
+
+def test_flat_world_level_kernels_equal_the_per_call_ones(arm_case):
+    """The world-level kernels on flat arrays (rbd_kernels, the inner loop's) and on views
+    (rbd_spatial, the plant's) give what the per-call kernels give."""
+    arm, _model, _data, chain = arm_case
+    C, g, frame = chain.joints, chain.gravity, chain.frame("tool0")
+    world, scratch = np.empty(rbd.WORLD_SIZE * 6), np.empty(rbd.SCRATCH_SIZE * 6 + rbd.SCRATCH_EXTRA)
+    views, scratch_views = rbd.world_arrays(6), rbd.scratch_arrays(6)
+    Rf, pf, J, M, out = np.empty((3, 3)), np.empty(3), np.empty((6, 6)), np.empty((6, 6)), np.empty(6)
+    J_ref, M_ref, ref = np.empty((6, 6)), np.empty((6, 6)), np.empty(6)
+    for q, qd, qdd, tau in zip(*(x[:20] for x in _states(arm))):
+        rbd.world_model(C, q, world)
+        rbd.world_model_views(C, q, views)
+        rbd.frame_jacobian(C, frame, q, J_ref)
+        rbd.frame_world(frame, world, 6, Rf, pf, J)
+        np.testing.assert_array_equal(J, J_ref)
+        rbd.frame_world_views(frame, views, Rf, pf, J)
+        np.testing.assert_array_equal(J, J_ref)
+        rbd.crba(C, q, M_ref)
+        rbd.crba_world(C, world, M, scratch)
+        np.testing.assert_array_equal(M, M_ref)
+        rbd.aba(C, g, q, qd, tau, np.zeros(6), ref)
+        rbd.aba_world(C, world, g, qd, tau, np.zeros(6), out, scratch)
+        np.testing.assert_array_equal(out, ref)
+        rbd.aba_world_views(C, views, g, qd, tau, np.zeros(6), out, scratch_views)
+        np.testing.assert_array_equal(out, ref)
+        rbd.rnea(C, g, q, qd, qdd, ref)
+        rbd.rnea_world(C, world, g, qd, qdd, out, scratch)
+        np.testing.assert_array_equal(out, ref)
+        rbd.generalized_gravity(C, g, q, ref)
+        rbd.gravity_world(C, world, g, out)
+        np.testing.assert_array_equal(out, ref)
+        assert rbd.kinetic_world(C, world, qd, scratch) == rbd.kinetic_energy(C, q, qd)
+        assert rbd.potential_world(C, world, g) == rbd.potential_energy(C, g, q)

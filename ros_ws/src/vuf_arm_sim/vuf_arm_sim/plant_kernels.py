@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from vuf_description.rbd import CHAIN_COLUMNS, crba_world, gravity_world
+from vuf_description.rbd import CHAIN_COLUMNS, crba_world_views, gravity_world_views
 from vuf_msgs_py.jit import kernel
 
 from .environment import ENV_C_E, contact_kernel, stiffness_kernel, surface_kernel
@@ -155,8 +155,8 @@ def _integrate(chain, P, A, q, qd, tau, t0, dt, n, guard_on, braked, force_limit
         M, G = vec[1:7], vec[0]
         for r in range(3):
             g[r] = P[P_GRAVITY + r]
-        gravity_world(chain, world, g, G)
-        crba_world(chain, world, M, scratch)
+        gravity_world_views(chain, world, g, G)
+        crba_world_views(chain, world, M, scratch)
         for j in range(NJ):
             out[O_TAU + j] = G[j] - _row_dot(M, j, qdn) / brake_tc
     else:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from vuf_description.rbd import CHAIN_COLUMNS, aba_world, frame_world, world_model
+from vuf_description.rbd import CHAIN_COLUMNS, aba_world_views, frame_world_views, world_model_views
 from vuf_msgs_py.jit import kernel
 
 from .environment import ENV_C_E, ENV_MU, ENV_SIZE, ENV_V_TANGENTIAL, contact_kernel
@@ -67,8 +67,8 @@ def _workspace(work):
 @kernel(inline="always")
 def _tool(chain, P, q, world, J, Rf, pf):
     """world at q, and the tool's placement and Jacobian from it."""
-    world_model(chain, q, world)
-    frame_world(P[P_FRAME:P_SIZE], world, Rf, pf, J)
+    world_model_views(chain, q, world)
+    frame_world_views(P[P_FRAME:P_SIZE], world, Rf, pf, J)
 
 
 @kernel
@@ -101,7 +101,7 @@ def _acceleration(chain, P, env, q, qd, t, tau, g, ws, qdd, known):
     for j in range(NJ):
         applied[j] = tau[j] - f * J[0, j] if f > 0.0 else tau[j]
         zero[j] = 0.0
-    aba_world(chain, world, g, qd, applied, zero, qdd, scratch)
+    aba_world_views(chain, world, g, qd, applied, zero, qdd, scratch)
 
 
 @kernel(inline="always")
@@ -173,7 +173,7 @@ def _euler(chain, P, A, env, q, qd, t, h, tau, g, ws, known):
             rhs[j] = rhs[j] + neg_f[j]
         else:
             armature[j] = 0.0
-    aba_world(chain, world, g, qd, rhs, armature, qdd, scratch)
+    aba_world_views(chain, world, g, qd, rhs, armature, qdd, scratch)
     for j in range(NJ):
         qd[j] = qd[j] + h * qdd[j]
         q[j] = q[j] + h * qd[j]
@@ -208,10 +208,10 @@ def _dissipate(chain, P, env, qd, t, dt, joint_friction, ws):
             c_t = mu * f * sech * sech / v_t
     g = vec[7, :3]
     g[:] = 0.0
-    aba_world(chain, world, g, zero, rhs, armature, w, scratch)
+    aba_world_views(chain, world, g, zero, rhs, armature, w, scratch)
     if c_t > 0.0:
         # (A + g j_y j_yᵀ)⁻¹ r = w − u·g(j_y·w)/(1 + g j_y·u), u = A⁻¹ j_y
-        aba_world(chain, world, g, zero, j_y, armature, u, scratch)
+        aba_world_views(chain, world, g, zero, j_y, armature, u, scratch)
         gain = dt * c_t
         jw, ju = 0.0, 0.0
         for j in range(NJ):

@@ -38,32 +38,41 @@ body i at the base origin is (m, h = m·c, I_o = R I_c Rᵀ + m(|c|²1 − c c�
 (v, ω) as f = m v − h × ω, n = I_o ω + h × v; joint i's motion subspace is S = (p × a, a) with
 a its world axis and p its world origin.
 
-World level (`rbd_kernels`, allocation-free, for callers that run several per step): one
-``world = world_arrays(n)`` tuple filled once per q by ``world_model(chain, q, world)``, then
-``frame_world(frame, world, Rf, pf, J)``, ``rnea_world``, ``gravity_world``, ``crba_world``,
-``aba_world``, ``kinetic_world``, ``potential_world`` read it, with ``scratch =
-scratch_arrays(n)`` for their temporaries.
+World level, for callers that run several per step: ``world_model(chain, q, world)`` fills a
+flat ``world`` (WORLD_SIZE·n) once per q, then ``frame_world(frame, world, n, Rf, pf, J)``,
+``rnea_world``, ``gravity_world``, ``crba_world``, ``aba_world``, ``kinetic_world``,
+``potential_world`` read it, with a flat ``scratch`` (SCRATCH_SIZE·n + SCRATCH_EXTRA) for
+their temporaries (`rbd_kernels`). The same kernels with the suffix ``_views`` take the world
+and scratch as tuples of arrays (``world_arrays(n)``, ``scratch_arrays(n)``, or
+``world_views``/``scratch_views`` of the flat ones) and reshape nothing (`rbd_spatial`, where
+the maths is; the plant uses them).
 """
 from __future__ import annotations
 
 import numpy as np
 from vuf_msgs_py.jit import kernel
 
-from .rbd_kernels import (AXIS, CHAIN_COLUMNS, COM, FRAME_COLUMNS, INERTIA, MASS, P0, R0, aba_world, crba_world,
-                          forward_kinematics, frame_world, gravity_world, kinetic_world, placement_of_frame,
-                          potential_world, rnea_world, scratch_arrays, world_arrays, world_model)
+from .rbd_kernels import (AXIS, CHAIN_COLUMNS, COM, FRAME_COLUMNS, INERTIA, MASS, P0, R0, SCRATCH_EXTRA,
+                          SCRATCH_SIZE, WORLD_SIZE, aba_world, aba_world_views, crba_world, crba_world_views,
+                          forward_kinematics, frame_world, frame_world_views, gravity_world, gravity_world_views,
+                          kinetic_world, kinetic_world_views, placement_of_frame, potential_world,
+                          potential_world_views, rnea_world, rnea_world_views, scratch_arrays, scratch_views,
+                          world_arrays, world_model, world_model_views, world_views)
 
-__all__ = ["AXIS", "CHAIN_COLUMNS", "COM", "FRAME_COLUMNS", "INERTIA", "MASS", "P0", "R0", "aba", "aba_world",
-           "crba", "crba_world", "forward_kinematics", "frame_jacobian", "frame_placement", "frame_world",
-           "generalized_gravity", "gravity_world", "kinetic_energy", "kinetic_world", "potential_energy",
-           "potential_world", "rnea", "rnea_world", "scratch_arrays", "world_arrays", "world_model"]
+__all__ = ["AXIS", "CHAIN_COLUMNS", "COM", "FRAME_COLUMNS", "INERTIA", "MASS", "P0", "R0", "SCRATCH_EXTRA",
+           "SCRATCH_SIZE", "WORLD_SIZE", "aba", "aba_world", "aba_world_views", "crba", "crba_world",
+           "crba_world_views", "forward_kinematics", "frame_jacobian", "frame_placement", "frame_world",
+           "frame_world_views", "generalized_gravity", "gravity_world", "gravity_world_views", "kinetic_energy",
+           "kinetic_world", "kinetic_world_views", "potential_energy", "potential_world", "potential_world_views",
+           "rnea", "rnea_world", "rnea_world_views", "scratch_arrays", "scratch_views", "world_arrays",
+           "world_model", "world_model_views", "world_views"]
 
 
 @kernel
 def _world(chain, q):
     """A new `world` filled at q."""
     world = world_arrays(chain.shape[0])
-    world_model(chain, q, world)
+    world_model_views(chain, q, world)
     return world
 
 
@@ -86,41 +95,41 @@ def frame_jacobian(chain, frame, q, J):
     """J (6, n) of the fixed `frame` at q, LOCAL_WORLD_ALIGNED: rows vx vy vz wx wy wz in base
     axes at the frame origin (Pinocchio's convention)."""
     Rf, pf = np.empty((3, 3)), np.empty(3)
-    frame_world(frame, _world(chain, q), Rf, pf, J)
+    frame_world_views(frame, _world(chain, q), Rf, pf, J)
 
 
 @kernel
 def rnea(chain, gravity, q, qd, qdd, tau):
     """Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + G(q), written into tau (n,)."""
-    rnea_world(chain, _world(chain, q), gravity, qd, qdd, tau, _scratch(chain.shape[0]))
+    rnea_world_views(chain, _world(chain, q), gravity, qd, qdd, tau, _scratch(chain.shape[0]))
 
 
 @kernel
 def generalized_gravity(chain, gravity, q, G):
     """Generalised gravity G(q) (n,): the torque that holds the chain still at q."""
-    gravity_world(chain, _world(chain, q), gravity, G)
+    gravity_world_views(chain, _world(chain, q), gravity, G)
 
 
 @kernel
 def crba(chain, q, M):
     """Joint-space inertia M(q) (n, n), both triangles (exactly symmetric)."""
-    crba_world(chain, _world(chain, q), M, _scratch(chain.shape[0]))
+    crba_world_views(chain, _world(chain, q), M, _scratch(chain.shape[0]))
 
 
 @kernel
 def aba(chain, gravity, q, qd, tau, armature, qdd):
     """Forward dynamics q̈ (n,) = (M + diag(armature))⁻¹(τ − C q̇ − G) by the articulated-body
     algorithm (armature: zeros for the plain dynamics)."""
-    aba_world(chain, _world(chain, q), gravity, qd, tau, armature, qdd, _scratch(chain.shape[0]))
+    aba_world_views(chain, _world(chain, q), gravity, qd, tau, armature, qdd, _scratch(chain.shape[0]))
 
 
 @kernel
 def kinetic_energy(chain, q, qd):
     """½ q̇ᵀ M(q) q̇ (J)."""
-    return kinetic_world(chain, _world(chain, q), qd, _scratch(chain.shape[0]))
+    return kinetic_world_views(chain, _world(chain, q), qd, _scratch(chain.shape[0]))
 
 
 @kernel
 def potential_energy(chain, gravity, q):
     """Gravitational potential −Σ mᵢ gᵀ cᵢ (J), zero at the base origin."""
-    return potential_world(chain, _world(chain, q), gravity)
+    return potential_world_views(chain, _world(chain, q), gravity)
