@@ -9,6 +9,7 @@ tools cannot tell the backends apart, and the force traces are equal sample for 
 """
 from __future__ import annotations
 
+import operator
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,12 +24,13 @@ from vuf_description.model import JOINT_NAMES
 from vuf_description.urdf import urdf_text
 from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import ImpedanceStage
-from vuf_msgs_py import cdr, messages, state_layout, topics
+from vuf_msgs_py import cdr_batch, messages, state_layout, topics
 from vuf_msgs_py.messages import quaternion_from_matrix
 
 from .bag.writer_process import BagWriterProcess
 from .orchestrator import force_reflex, initial_positions
 from .scenario import Scenario
+from .step_batch import StepBatch
 
 DIAGNOSTICS_EVERY_S = 1.0
 
@@ -55,56 +57,64 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
     writer = BagWriterProcess(bag_dir)
     write = _writer(writer)
     write(topics.ROBOT_DESCRIPTION, String(data=urdf), 0)
+    steps = StepBatch(writer, _slots(len(sim.output.q)))
+    state_values = operator.itemgetter(*state_layout.IMPEDANCE_STATE_LABELS)
     diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
     start = time.monotonic()
     last_report = 0.0
     try:
         while not sim.finished:
             t_ns, out = sim.t_ns, sim.output
-            # arm_sim: the state of step k (same order and bytes as the node publishes it)
-            w = out.wrench.tolist()
-            wrench = cdr.wrench_stamped(t_ns, w[:3], w[3:])
-            writer.write(topics.WRENCH, wrench, t_ns)
+            # arm_sim: the state of step k
+            w = tuple(out.wrench.tolist())
             p = out.tool_position.tolist()
-            pose = cdr.pose_stamped(t_ns, p, quaternion_from_matrix(out.tool_rotation))
-            writer.write(topics.EE_POSE, pose, t_ns)
-            joints = cdr.joint_state(t_ns, JOINT_NAMES, out.q, out.qd, out.tau)
-            writer.write(topics.JOINT_STATES, joints, t_ns)
-            writer.write(topics.CLOCK_TOPIC, cdr.clock(t_ns), t_ns)
-            writer.write(topics.SURFACE, cdr.point_stamped(t_ns, (out.x_e, p[1], p[2])), t_ns)
-            c = out.wrench_true.tolist()
-            writer.write(topics.CONTACT_WRENCH, cdr.wrench_stamped(t_ns, c[:3], c[3:]), t_ns)
+            quaternion = quaternion_from_matrix(out.tool_rotation)
+            q, qd = tuple(out.q.tolist()), tuple(out.qd.tolist())
             if sim.k % diag_every == 0:
-                write(topics.DIAGNOSTICS, _diagnostics(sim), t_ns)
-            # impedance_controller: the wrench as it reads it → offset and state
-            seen = cdr.read_wrench_stamped(wrench)
-            rotation = messages.matrix_from_quaternion(cdr.read_pose_stamped(pose).values[3:]) \
-                if scenario.ft.tool_pose else None
-            values = stage.step(messages.seconds(seen.t_ns), seen.values[0], run.dt, seen.values, rotation)
-            writer.write(topics.OFFSET, cdr.vector3_stamped(t_ns, (values["delta_x"], 0.0, 0.0)), t_ns)
-            writer.write(topics.IMPEDANCE_STATE, cdr.float64_multi_array(*state_layout.pack(values)), t_ns)
+                steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), t_ns, before=topics.OFFSET)
+            # impedance_controller: the numbers the node decodes from the wrench (and pose) → offset and state
+            rotation = messages.matrix_from_quaternion(quaternion) if scenario.ft.tool_pose else None
+            values = stage.step(messages.seconds(t_ns), w[0], run.dt, w, rotation)
+            delta_x = values["delta_x"]
             # ik_pid: joint state + offset → torque
-            seen = cdr.read_joint_state(joints)
-            inputs = InnerLoopInputs(messages.seconds(t_ns), seen.position, seen.velocity, values["delta_x"])
+            inputs = InnerLoopInputs(messages.seconds(t_ns), q, qd, delta_x)
             inner_state, io = inner.step(inner_state, inputs, inner_params, run.dt)
-            torque = cdr.joint_state(t_ns, JOINT_NAMES, effort=io.tau)
-            writer.write(topics.TORQUE_CMD, torque, t_ns)
-            writer.write(topics.REFERENCE_POSE,
-                         cdr.pose_stamped(t_ns, io.p_ref, quaternion_from_matrix(io.R_ref)), t_ns)
+            tau = np.array(io.tau, dtype=np.float64)  # as arm_sim decodes the command: float64, its own copy
+            # the step's messages, in the order of _slots
+            steps_values = (*w, *p, *quaternion, *q, *qd, *out.tau.tolist(), out.x_e, p[1], p[2],
+                            *out.wrench_true.tolist(), delta_x, 0.0, 0.0, *state_values(values),
+                            *tau.tolist(), *io.p_ref.tolist(), *quaternion_from_matrix(io.R_ref))
             # arm_sim: integrate with the command, as received
             stops = sim.stop.count
-            sim.advance(np.array(cdr.read_joint_state(torque).effort))
+            sim.advance(tau)
             if sim.stop.count != stops:  # reported at once, as the node does
-                write(topics.DIAGNOSTICS, _diagnostics(sim), sim.t_ns)
+                steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), sim.t_ns)
+            steps.step(t_ns, steps_values)
             if progress and time.monotonic() - last_report > 0.2:
                 progress(messages.seconds(sim.t_ns))
                 last_report = time.monotonic()
+        steps.flush()
         write(topics.DIAGNOSTICS, _diagnostics(sim), sim.t_ns)
     finally:
-        writer.close()
+        try:
+            steps.flush()  # the steps completed before an error or Ctrl-C
+        finally:
+            writer.close()
     if progress:
         progress(run.duration)
     return CoreRunResult(bag_dir, time.monotonic() - start, sim.k, writer.counts)
+
+
+def _slots(joints: int):
+    """The stepped topics in the order the graph publishes them within a step, and their encoders."""
+    dims = state_layout.dimensions()
+    return [(topics.WRENCH, cdr_batch.wrench_stamped()), (topics.EE_POSE, cdr_batch.pose_stamped()),
+            (topics.JOINT_STATES, cdr_batch.joint_state(JOINT_NAMES, (joints, joints, joints))),
+            (topics.CLOCK_TOPIC, cdr_batch.clock()), (topics.SURFACE, cdr_batch.point_stamped()),
+            (topics.CONTACT_WRENCH, cdr_batch.wrench_stamped()), (topics.OFFSET, cdr_batch.vector3_stamped()),
+            (topics.IMPEDANCE_STATE, cdr_batch.float64_multi_array(dims, len(dims))),
+            (topics.TORQUE_CMD, cdr_batch.joint_state(JOINT_NAMES, (0, 0, joints))),
+            (topics.REFERENCE_POSE, cdr_batch.pose_stamped())]
 
 
 def _writer(writer: BagWriterProcess):

@@ -26,12 +26,20 @@ CDR_LE = b"\x00\x01\x00\x00"
 CDR_BE = b"\x00\x00\x00\x00"
 
 
+class Field(NamedTuple):
+    """A primitive of a layout: its byte offset in the message (header included), struct code, count."""
+    offset: int
+    code: str
+    count: int
+
+
 class Layout:
     """A struct format built field by field with CDR alignment (pad bytes as `x`: zeros)."""
 
     def __init__(self, endian: str = "<", offset: int = 0) -> None:
         self.parts: List[str] = [endian + ("4s" if offset == 0 else "")]
         self.offset = offset  # counted from the end of the encapsulation header
+        self.fields: List[Field] = []  # the primitives, where they are in the message (batch encoding)
 
     def align(self, size: int) -> None:
         pad = (-self.offset) % size
@@ -41,6 +49,7 @@ class Layout:
 
     def primitive(self, code: str, size: int, count: int = 1) -> None:
         self.align(size)
+        self.fields.append(Field(4 + self.offset, code, count))
         self.parts.append(f"{count}{code}")
         self.offset += size * count
 
@@ -95,24 +104,24 @@ def _split(t_ns: int) -> Tuple[int, int]:
     return int(t_ns // NS_PER_S), int(t_ns % NS_PER_S)
 
 
-_STAMPED: Dict[tuple, Tuple[struct.Struct, bytes]] = {}
+_STAMPED: Dict[tuple, Tuple[struct.Struct, bytes, List[Field]]] = {}
 
 
-def _stamped(frame_id: str, doubles: int) -> Tuple[struct.Struct, bytes]:
+def _stamped(frame_id: str, doubles: int) -> Tuple[struct.Struct, bytes, List[Field]]:
     """Header + `doubles` float64 fields: WrenchStamped (6), PoseStamped (7), Point/Vector3Stamped (3)."""
     key = (frame_id, doubles)
     if key not in _STAMPED:
         layout = Layout()
         frame = layout.header(frame_id)
         layout.primitive("d", 8, doubles)
-        _STAMPED[key] = (layout.compile(), frame)
+        _STAMPED[key] = (layout.compile(), frame, layout.fields)
     return _STAMPED[key]
 
 
 def wrench_stamped(t_ns: int, force: Sequence[float], torque: Sequence[float] = (0.0, 0.0, 0.0),
                    frame_id: str = BASE_FRAME) -> bytes:
     """geometry_msgs/WrenchStamped."""
-    st, frame = _stamped(frame_id, 6)
+    st, frame, _ = _stamped(frame_id, 6)
     sec, nsec = _split(t_ns)
     return st.pack(CDR_LE, sec, nsec, frame, float(force[0]), float(force[1]), float(force[2]),
                    float(torque[0]), float(torque[1]), float(torque[2]))
@@ -121,7 +130,7 @@ def wrench_stamped(t_ns: int, force: Sequence[float], torque: Sequence[float] = 
 def pose_stamped(t_ns: int, position: Sequence[float], quaternion: Sequence[float],
                  frame_id: str = BASE_FRAME) -> bytes:
     """geometry_msgs/PoseStamped; `quaternion` is (x, y, z, w)."""
-    st, frame = _stamped(frame_id, 7)
+    st, frame, _ = _stamped(frame_id, 7)
     sec, nsec = _split(t_ns)
     return st.pack(CDR_LE, sec, nsec, frame, float(position[0]), float(position[1]), float(position[2]),
                    float(quaternion[0]), float(quaternion[1]), float(quaternion[2]), float(quaternion[3]))
@@ -129,14 +138,17 @@ def pose_stamped(t_ns: int, position: Sequence[float], quaternion: Sequence[floa
 
 def point_stamped(t_ns: int, p: Sequence[float], frame_id: str = BASE_FRAME) -> bytes:
     """geometry_msgs/PointStamped (and Vector3Stamped: the same bytes)."""
-    st, frame = _stamped(frame_id, 3)
+    st, frame, _ = _stamped(frame_id, 3)
     sec, nsec = _split(t_ns)
     return st.pack(CDR_LE, sec, nsec, frame, float(p[0]), float(p[1]), float(p[2]))
 
 
 vector3_stamped = point_stamped
 
-_CLOCK = struct.Struct("<4siI")
+_CLOCK_LAYOUT = Layout()
+_CLOCK_LAYOUT.primitive("i", 4)
+_CLOCK_LAYOUT.primitive("I", 4)
+_CLOCK = _CLOCK_LAYOUT.compile()
 
 
 def clock(t_ns: int) -> bytes:
@@ -145,7 +157,7 @@ def clock(t_ns: int) -> bytes:
     return _CLOCK.pack(CDR_LE, sec, nsec)
 
 
-_JOINT_STATE: Dict[tuple, Tuple[struct.Struct, bytes, bytes]] = {}
+_JOINT_STATE: Dict[tuple, Tuple[struct.Struct, bytes, bytes, List[Field]]] = {}
 
 
 def _joint_state_layout(frame_id: str, names: Tuple[str, ...], counts: Tuple[int, int, int]):
@@ -156,7 +168,7 @@ def _joint_state_layout(frame_id: str, names: Tuple[str, ...], counts: Tuple[int
         block = layout.string_sequence(names)
         for count in counts:
             layout.float64_sequence(count)
-        _JOINT_STATE[key] = (layout.compile(), frame, block)
+        _JOINT_STATE[key] = (layout.compile(), frame, block, layout.fields)
     return _JOINT_STATE[key]
 
 
@@ -165,12 +177,12 @@ def joint_state(t_ns: int, names: Sequence[str], position: Sequence[float] = (),
     """sensor_msgs/JointState."""
     position, velocity, effort = _floats(position), _floats(velocity), _floats(effort)
     counts = (len(position), len(velocity), len(effort))
-    st, frame, block = _joint_state_layout(frame_id, tuple(names), counts)
+    st, frame, block, _ = _joint_state_layout(frame_id, tuple(names), counts)
     sec, nsec = _split(t_ns)
     return st.pack(CDR_LE, sec, nsec, frame, block, counts[0], *position, counts[1], *velocity, counts[2], *effort)
 
 
-_MULTI_ARRAY: Dict[tuple, Tuple[struct.Struct, tuple]] = {}
+_MULTI_ARRAY: Dict[tuple, Tuple[struct.Struct, tuple, List[Field]]] = {}
 
 
 def float64_multi_array(dims, data: Sequence[float]) -> bytes:
@@ -180,6 +192,11 @@ def float64_multi_array(dims, data: Sequence[float]) -> bytes:
     n = len(data)
     if isinstance(dims, str):
         dims = ((dims, n, n),)
+    st, head, _ = _multi_array_layout(dims, n)
+    return st.pack(CDR_LE, *head, 0, n, *data)
+
+
+def _multi_array_layout(dims, n: int) -> Tuple[struct.Struct, tuple, List[Field]]:
     key = (tuple(dims), n)
     if key not in _MULTI_ARRAY:
         if len(_MULTI_ARRAY) >= _MAX_TEMPLATES:  # a stream of ever-new layouts must not grow memory
@@ -192,9 +209,8 @@ def float64_multi_array(dims, data: Sequence[float]) -> bytes:
             layout.primitive("I", 4, 2)
         layout.primitive("I", 4)  # data_offset
         layout.float64_sequence(n)
-        _MULTI_ARRAY[key] = (layout.compile(), tuple(head))
-    st, head = _MULTI_ARRAY[key]
-    return st.pack(CDR_LE, *head, 0, n, *data)
+        _MULTI_ARRAY[key] = (layout.compile(), tuple(head), layout.fields)
+    return _MULTI_ARRAY[key]
 
 
 # Decoding: any valid CDR of these types (any frame_id, names or lengths, either byte order).

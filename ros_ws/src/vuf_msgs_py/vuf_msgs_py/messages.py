@@ -73,6 +73,8 @@ def wrench(t_ns: int, force: Sequence[float], torque: Sequence[float] = (0.0, 0.
 
 def quaternion_from_matrix(r) -> Tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation matrix (Shepperd's method, w >= 0)."""
+    if hasattr(r, "tolist"):  # indexing a numpy matrix nine times costs ~5 µs; one tolist ~0.3
+        r = r.tolist()
     m00, m01, m02 = float(r[0][0]), float(r[0][1]), float(r[0][2])
     m10, m11, m12 = float(r[1][0]), float(r[1][1]), float(r[1][2])
     m20, m21, m22 = float(r[2][0]), float(r[2][1]), float(r[2][2])

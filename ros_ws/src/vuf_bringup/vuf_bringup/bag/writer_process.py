@@ -51,6 +51,9 @@ def _child(conn, path: str, options: WriterOptions, names: Sequence[str]) -> boo
                 break
             if item[0] == "close":
                 break
+            if item[0] == "steps":
+                _write_steps(write, names, *item[1:])
+                continue
             for index, data, log_time_ns in item[1]:
                 write(names[index], data, log_time_ns)
         writer.close()
@@ -68,6 +71,20 @@ def _child(conn, path: str, options: WriterOptions, names: Sequence[str]) -> boo
             except Exception:  # the first error is the one to report
                 pass
         return False
+
+
+def _write_steps(write, names: Sequence[str], times: Sequence[int], slots, extras) -> None:
+    """Step i: each slot's i-th message at log time times[i], each extra before its slot."""
+    extras = list(reversed(extras))
+    last = len(slots)
+    for i, t in enumerate(times):
+        for slot in range(last + 1):
+            while extras and extras[-1][0] == i and extras[-1][1] == slot:
+                _, _, index, data, log_time_ns = extras.pop()
+                write(names[index], data, log_time_ns)
+            if slot < last:
+                index, length, data = slots[slot]
+                write(names[index], data[i * length:(i + 1) * length], t)
 
 
 class BagWriterProcess:
@@ -94,7 +111,7 @@ class BagWriterProcess:
              *self.names], pass_fds=(fd,), stdin=subprocess.DEVNULL)
         child_conn.close()
         self._batch: List[Tuple[int, bytes, int]] = []
-        self._waiting: List[List[Tuple[int, bytes, int]]] = []  # batches held until the child is ready
+        self._waiting: List[tuple] = []  # pipe messages held until the child is ready
         self._ready = False
         self.closed = False
         self.final_counts: Optional[Dict[str, int]] = None
@@ -118,16 +135,46 @@ class BagWriterProcess:
             raise ValueError(f"topics {list(names)} differ from this writer's {list(self.names)}")
 
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
-        try:
-            index = self._index[topic]
-        except KeyError:
-            raise KeyError(f"topic {topic!r} is not in this bag; its topics are {sorted(self.names)}") from None
+        index = self._topic_index(topic)
         if self.closed:
             raise RuntimeError(f"bag {self.path} is closed")
         self._batch.append((index, data, int(log_time_ns)))
         self._counts[topic] += 1
         if len(self._batch) >= BATCH_MESSAGES:
             self._send_batch()
+
+    def write_steps(self, times: Sequence[int], messages: Sequence[Tuple[str, int, bytes]],
+                    extras: Sequence[Tuple[int, int, str, bytes, int]] = ()) -> None:
+        """len(times) steps in one pipe message (vuf_bringup.step_batch): `messages` are
+        (topic, length, data) with one `length`-byte message per step in `data`, logged at that
+        step's time; `extras` (step, slot, topic, data, log time) go before slot `slot` of their
+        step (slot len(messages): after the step), in the order given."""
+        if self.closed:
+            raise RuntimeError(f"bag {self.path} is closed")
+        n = len(times)
+        slots = []
+        for topic, length, data in messages:
+            if len(data) != n * length:
+                raise ValueError(f"{topic}: {len(data)} bytes are not {n} messages of {length}")
+            slots.append((self._topic_index(topic), int(length), data))
+        rows = [(step, slot, self._topic_index(topic), data, int(t)) for step, slot, topic, data, t in extras]
+        if any(not (0 <= step < n and 0 <= slot <= len(slots)) for step, slot, *_ in rows):
+            raise ValueError(f"an extra message is outside the {n} steps or their {len(slots)} slots")
+        for topic, _, _ in messages:
+            self._counts[topic] += n
+        for _, _, topic, _, _ in extras:
+            self._counts[topic] += 1
+        if self._batch:  # what was written before goes first
+            self._waiting.append(("batch", self._batch))
+            self._batch = []
+        self._waiting.append(("steps", [int(t) for t in times], slots, sorted(rows, key=lambda r: r[:2])))
+        self._send_waiting()
+
+    def _topic_index(self, topic: str) -> int:
+        try:
+            return self._index[topic]
+        except KeyError:
+            raise KeyError(f"topic {topic!r} is not in this bag; its topics are {sorted(self.names)}") from None
 
     @property
     def counts(self) -> Dict[str, int]:
@@ -141,7 +188,7 @@ class BagWriterProcess:
         self.closed = True
         try:
             if self._batch:
-                self._waiting.append(self._batch)
+                self._waiting.append(("batch", self._batch))
                 self._batch = []
             if not self._ready:
                 self._expect("ready", _START_TIMEOUT_S)
@@ -165,8 +212,11 @@ class BagWriterProcess:
 
     # -- internals ----------------------------------------------------------------------
     def _send_batch(self) -> None:
-        self._waiting.append(self._batch)
+        self._waiting.append(("batch", self._batch))
         self._batch = []
+        self._send_waiting()
+
+    def _send_waiting(self) -> None:
         if not self._ready and self._conn.poll():
             self._expect("ready", 0.0)
         if self._ready:
@@ -175,9 +225,9 @@ class BagWriterProcess:
     def _flush_waiting(self) -> None:
         if self._conn.poll():  # only an error can come before "closed"
             self._expect("no message", 0.0)
-        for batch in self._waiting:
+        for item in self._waiting:
             try:
-                self._conn.send(("batch", batch))
+                self._conn.send(item)
             except OSError as err:
                 raise self._failure(f"cannot send to it ({err})") from None
         self._waiting = []
