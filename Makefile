@@ -26,12 +26,16 @@ $(STAMP): requirements.lock $(PKG_FILES)
 	# compat mode puts each package on sys.path, so a tests/<pkg> folder never shadows it
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat $(foreach p,$(PKGS),-e ros_ws/src/$(p))
 	$(BIN)/python -c "import rclpy, pinocchio, skfuzzy, rosbags, mcap_ros2; print('environment ready:', '$(VENV_ABS)')"
+	# numba compiles the per-step kernels once, here, into each package's __pycache__
+	$(BIN)/python -m vuf_bringup.precompile
 	touch $@
 
 demo: $(STAMP)
 	$(BIN)/vuf compare incline --strategies constant,ftsmc,vuf_mraic --backend ros --out $(OUT) --overwrite
 
 test: $(STAMP)
+	# a kernel edited since the set-up compiles here, once, not inside a timed test
+	$(BIN)/python -m vuf_bringup.precompile
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

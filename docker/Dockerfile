@@ -14,10 +14,25 @@ RUN pip3 install --no-cache-dir --break-system-packages \
         mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 scikit-fuzzy==0.5.0 networkx==3.6.1 \
         dask==2026.11.0 distributed==2026.11.0 optuna==5.1.0 \
         foxglove-sdk==0.30.3 websockets==17.4
+# numba (the compiled per-step kernels, vuf_msgs_py.jit) from PyPI, not apt's python3-numba (an
+# older release than the one tests/vuf_msgs_py/test_jit.py checks vuf_msgs_py.jit's reading of
+# numba's cache index against). 0.68.1 is requirements.lock's pin; its metadata says Requires-Python >=3.10 and numpy >=1.22,<2.6, it
+# ships cp312 manylinux_2_28 wheels, and it refuses at import a numpy outside that range. It
+# must keep apt's numpy 1.26 (Pinocchio and the rclpy message types are built against it):
+# --no-deps with llvmlite pinned by hand, then a check that numpy is still apt's.
+RUN pip3 install --no-cache-dir --break-system-packages --no-deps numba==0.68.1 llvmlite==0.50.0 \
+    && python3 -c "import numpy, numba; assert numpy.__version__.startswith('1.26'), numpy.__version__; print('numba', numba.__version__, 'with numpy', numpy.__version__)"
 
 WORKDIR /ws
 COPY ros_ws/src /ws/src
 RUN . /opt/ros/jazzy/setup.sh && colcon build --event-handlers console_direct-
+# Compile the kernels once, at build: numba caches them beside the installed modules
+# (install/<pkg>/lib/python3.12/site-packages/<pkg>/__pycache__). The entries are for this
+# build machine's CPU model: on another CPU the first run compiles again and says so (an
+# `ENV NUMBA_CPU_NAME=generic` before this line makes code that every x86-64 loads, at some
+# speed). A read-only install falls back to ~/.cache/numba; set NUMBA_CACHE_DIR when that is
+# read-only too.
+RUN . /opt/ros/jazzy/setup.sh && . install/setup.sh && python3 -m vuf_bringup.precompile
 
 COPY docker/entrypoint.sh /entrypoint.sh
 RUN chmod +x /entrypoint.sh

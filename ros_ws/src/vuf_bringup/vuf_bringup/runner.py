@@ -47,6 +47,11 @@ class ProgressBar:
         self.tty = getattr(self.stream, "isatty", lambda: False)()
         self._quarter = -1
 
+    def say(self, text: str) -> None:
+        """A line of its own (e.g. that the kernels are being compiled), not the bar."""
+        self.stream.write(f"{self.label}: {text}\n")
+        self.stream.flush()
+
     def __call__(self, sim_s: float) -> None:
         if self.note:
             self.stream.write(f"{self.label}: {self.note}\n")
@@ -84,6 +89,11 @@ def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: boo
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: expected one of {list(BACKENDS)}")
     out_dir = prepare_out_dir(out_dir, overwrite)
+    from .precompile import ensure_compiled
+
+    # a cold cache is compiled here, said on the progress line, not inside the timed run (or in
+    # each node process at once)
+    ensure_compiled(progress.say if isinstance(progress, ProgressBar) else None)
     (out_dir / "scenario.yaml").write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
     if backend == "core":
         from .core_backend import run_core

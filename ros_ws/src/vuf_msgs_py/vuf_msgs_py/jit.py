@@ -3,8 +3,9 @@
 The per-step numerics (rigid-body dynamics, plant, IK, PID, fuzzy controller) are numba
 ``njit`` functions: numba compiles the one Python source to machine code, so there is no second
 copy of any piece of maths, and ``NUMBA_DISABLE_JIT=1`` runs the very same source as plain
-Python for debugging (DESIGN §10, issue 14). The compiled code is cached on disk next to the
-source (``cache=True``): the compile happens on the first run after install, never again.
+Python for debugging (DESIGN §10, issue 14). The compiled code is cached on disk (``cache=True``):
+the compile happens on the first run after install (`make setup` does it, `vuf_bringup.precompile`),
+never again.
 
 Options, and why:
 - ``cache=True``: compile once per install, not per process (set-up ≤ 1 s when warm).
@@ -14,12 +15,24 @@ Options, and why:
   returning inf and letting a NaN travel silently into a torque.
 
 `kernel` registers each decorated function (`kernels` lists them), so that a run can tell
-whether they still have to be compiled and compile them ahead of a timed loop.
+whether they still have to be compiled (`cold`, `compile_note`: the progress line and the
+nodes' log say so) and load what is cached before a timed loop (`warm`).
+
+Where the cache lives (numba's own rules, first that is writable): ``$NUMBA_CACHE_DIR``; the
+``__pycache__`` beside each module (the editable install: ros_ws/src/<pkg>/<pkg>/__pycache__;
+a colcon install: install/<pkg>/lib/python3.X/site-packages/<pkg>/__pycache__); the user's
+``~/.cache/numba``. Set ``NUMBA_CACHE_DIR`` when the install and the home are read-only.
+An entry is valid for one numba version, one source file content and one CPU model: another
+machine, or an edited module, compiles again (and says so).
+
+Reading the cache index uses numba internals (``Dispatcher._cache``, its index file): pinned
+numba versions only (requirements.lock, docker/Dockerfile); tests/vuf_msgs_py/test_jit.py checks
+them, so a numba upgrade that moves them fails there, not in a run.
 """
 from __future__ import annotations
 
 import os
-from typing import Callable, List
+from typing import Callable, Dict, List, Tuple
 
 import numba
 
@@ -40,3 +53,63 @@ def kernel(fn: Callable = None, **options):
 def kernels() -> List[Callable]:
     """Every dispatcher decorated with `kernel` in the modules imported so far."""
     return list(_REGISTRY)
+
+
+def kernel_name(dispatcher: Callable) -> str:
+    fn = getattr(dispatcher, "py_func", dispatcher)
+    return f"{fn.__module__}.{fn.__qualname__}"
+
+
+def _compiled() -> List[Callable]:
+    """The registered kernels that are numba dispatchers (none under NUMBA_DISABLE_JIT)."""
+    return [d for d in _REGISTRY if hasattr(d, "_cache")]
+
+
+def cached_signatures(dispatcher: Callable) -> List[tuple]:
+    """The argument types numba's on-disk cache holds for `dispatcher` on this machine (this
+    numba, this source file content, this CPU); [] when cold or when caching is off."""
+    cache = getattr(dispatcher, "_cache", None)
+    index = getattr(cache, "_cache_file", None)
+    if index is None:  # NullCache: cache=False
+        return []
+    magic = dispatcher.targetctx.codegen().magic_tuple()
+    return [key[0] for key in index._load_index() if key[1] == magic]
+
+
+def cache_dir(dispatcher: Callable) -> str:
+    """Where numba keeps `dispatcher`'s cache ('' when it has none)."""
+    cache = getattr(dispatcher, "_cache", None)
+    return getattr(cache, "cache_path", "") or ""
+
+
+def cold() -> List[str]:
+    """Names of the registered kernels with nothing cached for this machine: the next call of
+    each compiles it (seconds, not microseconds)."""
+    return [kernel_name(d) for d in _compiled() if not cached_signatures(d)]
+
+
+def compile_note() -> str:
+    """What a progress line or a node's log says when kernels are still to be compiled ('' if none)."""
+    missing = cold()
+    if not missing:
+        return ""
+    return (f"compiling {len(missing)} numba kernel{'s' if len(missing) != 1 else ''} (first run after "
+            f"install or after an edit; cached on disk for the next runs)")
+
+
+def warm() -> Dict[str, int]:
+    """Load every cached overload of every registered kernel now, so that the first step of a
+    timed loop does not pay for it; {kernel name: overloads loaded}. A cold kernel stays cold
+    (its argument types are known only from a call)."""
+    loaded: Dict[str, int] = {}
+    for dispatcher in _compiled():
+        sigs = [s for s in cached_signatures(dispatcher) if s not in dispatcher.overloads]
+        for sig in sigs:
+            dispatcher.compile(sig)  # found in the cache: loaded, not compiled
+        loaded[kernel_name(dispatcher)] = len(sigs)
+    return loaded
+
+
+def status() -> List[Tuple[str, int, int, str]]:
+    """(name, signatures cached on disk, loaded in this process, cache directory) per kernel."""
+    return [(kernel_name(d), len(cached_signatures(d)), len(d.overloads), cache_dir(d)) for d in _compiled()]

@@ -76,6 +76,18 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
+def _warm_kernels(logger) -> None:
+    """Say once that the kernels will compile at the first message (a cold cache), else load
+    the cached code now: the first step of a real-time run must not wait for it."""
+    from . import jit
+
+    note = jit.compile_note()
+    if note:
+        logger.info(f"{note}: the first steps wait for it (make setup compiles at install)")
+    else:
+        jit.warm()
+
+
 def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) -> int:
     import rclpy
     from rclpy.exceptions import ParameterException
@@ -86,6 +98,7 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
     code = 0
     try:
         node = factory()
+        _warm_kernels(node.get_logger())
         freeze_startup_heap()
         executor = make_executor()
         executor.add_node(node)

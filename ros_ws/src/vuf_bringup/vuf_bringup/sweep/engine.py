@@ -205,6 +205,9 @@ def run_all(specs: Sequence[RunSpec], store: RunStore, engine: Engine, keep_runs
         else:
             todo.append(spec)
     if todo:
+        from ..precompile import ensure_compiled
+
+        ensure_compiled(progress._say)  # once here, not in every worker at once
         engine.start()
     progress.begin(len(specs), len(records), engine.describe() if todo else "")
     keep = {s.run_id: str(store.keep_dir(s.run_id)) for s in todo} if keep_runs else {}

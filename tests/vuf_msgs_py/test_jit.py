@@ -1,0 +1,110 @@
+"""vuf_msgs_py.jit: a kernel is cold before its first compile, warm after it in every later
+process (numba's on-disk cache, read through the internals jit.py relies on), cold again when
+its source changes; `warm` loads the cached code without compiling; NUMBA_DISABLE_JIT=1 runs the
+same source as Python. Each phase is a fresh interpreter: numba's in-memory state is per process."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+KERNEL = textwrap.dedent('''
+    import numpy as np
+    from vuf_msgs_py.jit import kernel
+
+    @kernel
+    def axpy(a, x, y):
+        """y + a x, written out (a numba kernel takes float64 arrays and scalars)."""
+        out = np.empty_like(x)
+        for i in range(x.shape[0]):
+            out[i] = a * x[i] + y[i]{edit}
+        return out
+''')
+
+PROBE = textwrap.dedent('''
+    import json, sys
+    import numpy as np
+    from vuf_msgs_py import jit
+    import kern
+    report = {"cold_before": jit.cold(), "note": jit.compile_note()}
+    if "warm" in sys.argv:
+        report["warmed"] = jit.warm()
+        report["loaded_before_call"] = len(kern.axpy.overloads) if hasattr(kern.axpy, "overloads") else None
+    report["value"] = kern.axpy(2.0, np.arange(3.0), np.ones(3)).tolist()
+    if hasattr(kern.axpy, "stats"):
+        report["cache_hits"] = sum(kern.axpy.stats.cache_hits.values())
+        report["cache_misses"] = sum(kern.axpy.stats.cache_misses.values())
+    report["cold_after"] = jit.cold()
+    report["status"] = [list(row) for row in jit.status()]
+    print(json.dumps(report))
+''')
+
+
+def _probe(tmp_path, *args, **env):
+    environ = {k: v for k, v in os.environ.items() if k not in ("NUMBA_DISABLE_JIT", "NUMBA_CACHE_DIR")}
+    environ.update(PYTHONPATH=str(tmp_path) + os.pathsep + environ.get("PYTHONPATH", ""), **env)
+    done = subprocess.run([sys.executable, "-c", PROBE, *args], cwd=tmp_path, env=environ,
+                          capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.timeout(600)
+def test_cold_then_warm_then_cold_after_an_edit(tmp_path):
+    (tmp_path / "kern.py").write_text(KERNEL.format(edit=""))
+    first = _probe(tmp_path)
+    assert first["cold_before"] == ["kern.axpy"]
+    assert first["note"].startswith("compiling 1 numba kernel (first run")
+    assert first["value"] == [1.0, 3.0, 5.0]
+    assert first["cache_misses"] == 1 and first["cache_hits"] == 0
+    assert first["cold_after"] == [], "the compile was saved to disk"
+    name, on_disk, loaded, where = first["status"][0]
+    assert (name, on_disk, loaded) == ("kern.axpy", 1, 1)
+    assert where == str(tmp_path / "__pycache__") and any(p.suffix == ".nbi" for p in (tmp_path / "__pycache__").iterdir())
+
+    second = _probe(tmp_path, "warm")
+    assert second["cold_before"] == [] and second["note"] == ""
+    assert second["warmed"] == {"kern.axpy": 1} and second["loaded_before_call"] == 1, "loaded before the first call"
+    assert second["value"] == [1.0, 3.0, 5.0]
+    assert second["cache_misses"] == 0, "nothing compiled in a warm process"
+
+    (tmp_path / "kern.py").write_text(KERNEL.format(edit="  # an edit"))
+    third = _probe(tmp_path)
+    assert third["cold_before"] == ["kern.axpy"], "an edited source is compiled again"
+    assert third["cold_after"] == []
+
+
+@pytest.mark.timeout(300)
+def test_disabled_jit_runs_the_same_source_as_python(tmp_path):
+    (tmp_path / "kern.py").write_text(KERNEL.format(edit=""))
+    report = _probe(tmp_path, "warm", NUMBA_DISABLE_JIT="1")
+    assert report["value"] == [1.0, 3.0, 5.0]
+    assert report["cold_before"] == [] and report["note"] == "" and report["warmed"] == {}
+    assert "cache_hits" not in report, "a plain Python function, no dispatcher"
+    assert not (tmp_path / "__pycache__").exists() or not any(
+        p.suffix in (".nbi", ".nbc") for p in (tmp_path / "__pycache__").iterdir())
+
+
+def test_a_node_says_once_that_it_compiles_else_loads_the_cache(monkeypatch):
+    from vuf_msgs_py import jit, runtime
+
+    class Logger:
+        def __init__(self):
+            self.lines = []
+
+        def info(self, text):
+            self.lines.append(text)
+
+    warmed = []
+    monkeypatch.setattr(jit, "warm", lambda: warmed.append(1) or {})
+    monkeypatch.setattr(jit, "compile_note", lambda: "compiling 3 numba kernels (first run after install)")
+    logger = Logger()
+    runtime._warm_kernels(logger)
+    assert logger.lines == ["compiling 3 numba kernels (first run after install): the first steps wait for it "
+                            "(make setup compiles at install)"] and warmed == []
+    monkeypatch.setattr(jit, "compile_note", lambda: "")
+    logger = Logger()
+    runtime._warm_kernels(logger)
+    assert logger.lines == [] and warmed == [1], "warm: the cached code is loaded before the first message"
