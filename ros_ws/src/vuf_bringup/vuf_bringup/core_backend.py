@@ -1,11 +1,14 @@
 """The core backend: the graph's three stages stepped in one process, no ROS graph.
 
 The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop` built from the
-URDF text arm_sim publishes), fed with
-the same numbers the nodes read from their messages (decoded from the same CDR bytes), and
-every message encoded by the same `vuf_msgs_py.cdr` functions the nodes publish with and
-written to the same kind of bag (by a `BagWriterProcess`, on the other core): the analysis
-tools cannot tell the backends apart, and the force traces are equal sample for sample.
+URDF text arm_sim publishes), fed with the numbers the nodes read from their messages (a
+float64 survives CDR bit for bit, so the stages take them without the bytes), and every message
+recorded with the bytes the nodes publish: a step's ten messages are one row of numbers, encoded
+256 steps at a time by `vuf_msgs_py.cdr_batch` (the layouts of `vuf_msgs_py.cdr`, which the
+nodes publish with; the same bytes, tests/vuf_msgs_py/test_cdr_batch.py) and written in the
+graph's order to the same kind of bag (by a `BagWriterProcess`, on the other core): the
+analysis tools cannot tell the backends apart, and the force traces are equal sample for
+sample (tests/vuf_bringup/test_run_backends.py compares the bags message for message).
 """
 from __future__ import annotations
 
