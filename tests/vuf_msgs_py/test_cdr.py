@@ -200,3 +200,25 @@ def test_the_one_unpack_path_checks_what_it_assumes():
     assert cdr.read_joint_state(big_endian) == (5, "", ("j1", "j2"), (1.0, 2.0), (), (3.0,))
     for t_ns, frame in ((6, "a"), (7, "b"), (8, "abc")):
         assert cdr.read_wrench_stamped(cdr.wrench_stamped(t_ns, (t_ns, 0, 0), frame_id=frame))[:2] == (t_ns, frame)
+
+
+def test_the_multi_array_unpack_path_checks_its_layout():
+    """The labels of the last Float64MultiArray of a length are kept: the next with the same
+    layout bytes reads in one unpack; other labels, counts or byte order of that length do not."""
+    dims = (("a", 2, 2), ("b", 1, 1))
+    first = cdr.float64_multi_array(dims, [1.0, 2.0])
+    assert cdr.read_float64_multi_array(first) == (["a", "b"], (1.0, 2.0))
+    labels, data = cdr.read_float64_multi_array(cdr.float64_multi_array(dims, [3.0, -0.0]))
+    assert labels == ["a", "b"] and data == (3.0, -0.0) and math.copysign(1.0, data[1]) == -1.0
+    labels.append("changed by a caller")  # the kept labels are not the caller's list
+    assert cdr.read_float64_multi_array(first)[0] == ["a", "b"]
+    relabelled = cdr.float64_multi_array((("c", 2, 2), ("d", 1, 1)), [5.0, 6.0])
+    assert len(relabelled) == len(first) and cdr.read_float64_multi_array(relabelled) == (["c", "d"], (5.0, 6.0))
+    resized = cdr.float64_multi_array((("a", 3, 3), ("b", 1, 1)), [7.0, 8.0])  # other sizes: still read right
+    assert cdr.read_float64_multi_array(resized) == (["a", "b"], (7.0, 8.0))
+    msg = T["std_msgs/msg/Float64MultiArray"](layout=T["std_msgs/msg/MultiArrayLayout"](
+        dim=[T["std_msgs/msg/MultiArrayDimension"](label=l, size=s, stride=st) for l, s, st in dims], data_offset=0),
+        data=np.array([1.5, 2.5]))
+    big_endian = _rosbags(msg, "std_msgs/msg/Float64MultiArray", little_endian=False)
+    assert len(big_endian) == len(first) and cdr.read_float64_multi_array(big_endian) == (["a", "b"], (1.5, 2.5))
+    assert cdr.read_float64_multi_array(cdr.float64_multi_array(dims, [])) == (["a", "b"], ())
