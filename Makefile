@@ -33,10 +33,15 @@ $(STAMP): requirements.lock $(PKG_FILES)
 demo: $(STAMP)
 	$(BIN)/vuf compare incline --strategies constant,ftsmc,vuf_mraic --backend ros --out $(OUT) --overwrite
 
+# Two workers: most of the suite waits (node start-up and discovery, lockstep hops, real-time
+# runs) rather than computes. Whole files per worker (loadfile): module fixtures run once, and
+# a test that starts nodes locks a ROS domain of its own (tests/conftest.py), so workers never meet.
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
 	# a kernel edited since the set-up compiles here, once, not inside a timed test
 	$(BIN)/python -m vuf_bringup.precompile
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 bench: $(STAMP)
 	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

@@ -100,6 +100,9 @@ def run_all(out_dir: Path, backend: str = "core", workers: int = 0, duration: Op
     results: Dict[str, Dict[str, Any]] = {}
     start = time.monotonic()
     progress(f"vuf paper: {len(runs)} runs on {workers} worker processes ({backend} backend)")
+    from .precompile import ensure_compiled
+
+    ensure_compiled(lambda text: progress(f"vuf paper: {text}"))  # once here, not in every worker at once
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = {pool.submit(_run_one, r, str(out_dir), backend, duration): r for r in runs}
         for i, future in enumerate(as_completed(futures), 1):
