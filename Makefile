@@ -37,6 +37,10 @@ demo: $(STAMP)
 # runs) rather than computes. Whole files per worker (loadfile): module fixtures run once, and
 # a test that starts nodes locks a ROS domain of its own (tests/conftest.py), so workers never meet.
 TEST_WORKERS ?= 2
+# numpy's and scipy's OpenBLAS start a thread per core: on 3x3..6x6 matrices beside a loaded
+# second core its threads spin against each other (tests/vuf_bringup/test_ideal_contact.py:
+# 50 s with 2 threads, 21 s with 1, at load 4.8)
+test: export OPENBLAS_NUM_THREADS ?= 1
 
 test: $(STAMP)
 	# a kernel edited since the set-up compiles here, once, not inside a timed test

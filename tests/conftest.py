@@ -6,10 +6,15 @@ import os
 from pathlib import Path
 from typing import Iterator, List
 
-import pytest
+# One OpenBLAS thread (make test exports it too, before numpy loads): on the tests' small
+# matrices a second thread only spins against the other core's work; processes the tests
+# start inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from vuf_bringup.orchestrator import lock_domain
-from vuf_bringup.process import NodeProcess, executable_command, isolated_env, wait_for_nodes
+import pytest  # noqa: E402
+
+from vuf_bringup.orchestrator import lock_domain  # noqa: E402
+from vuf_bringup.process import NodeProcess, executable_command, isolated_env, wait_for_nodes  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 
