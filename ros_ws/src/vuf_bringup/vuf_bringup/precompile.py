@@ -72,7 +72,7 @@ def ensure_compiled(say: Optional[Callable[[str], None]] = None) -> bool:
     took = precompile()
     left = jit.cold()
     where = sorted({row[3] for row in jit.status()})
-    say(f"compiled in {took:.1f} s" + (f"; still cold (not called by the warm-up runs): {left}" if left else "")
+    say(f"compiled in {took:.1f} s" + (f"; still stale (not called by the warm-up runs): {left}" if left else "")
         + (f"; cache: {', '.join(where)}" if len(where) <= 2 else f"; cache: {len(where)} __pycache__ directories"))
     return True
 
@@ -81,7 +81,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     import_kernels()
     kernels = jit.status()
     if not ensure_compiled(print):
-        print(f"numba kernels: all {len(kernels)} cached for this machine (nothing to compile)")
+        print(f"numba kernels: {len(kernels)} registered, nothing to compile (cached for this machine)")
     return 0
 
 

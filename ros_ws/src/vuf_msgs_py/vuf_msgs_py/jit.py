@@ -82,10 +82,22 @@ def cache_dir(dispatcher: Callable) -> str:
     return getattr(cache, "cache_path", "") or ""
 
 
+def _stale(dispatcher: Callable) -> bool:
+    """An index file is there but holds nothing for this numba, source content and CPU."""
+    index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    return index is not None and os.path.exists(index._index_path) and not cached_signatures(dispatcher)
+
+
 def cold() -> List[str]:
-    """Names of the registered kernels with nothing cached for this machine: the next call of
-    each compiles it (seconds, not microseconds)."""
-    return [kernel_name(d) for d in _compiled() if not cached_signatures(d)]
+    """Names of the registered kernels whose next call compiles (seconds, not microseconds):
+    all of them when none has code cached for this machine (a fresh install), else those whose
+    cache is stale (an edited module, another numba or CPU). A kernel only ever called from
+    other kernels is compiled into them and never gets a cache of its own: no index file, and
+    not counted once the others are cached."""
+    kernels = _compiled()
+    if not any(cached_signatures(d) for d in kernels):
+        return [kernel_name(d) for d in kernels]
+    return [kernel_name(d) for d in kernels if _stale(d)]
 
 
 def compile_note() -> str:
