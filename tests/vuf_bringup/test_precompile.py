@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+import vuf_bringup.core_backend  # noqa: F401 - the run's kernels registered now, before the test empties the registry
 from vuf_bringup import precompile, scenario as scenarios
 from vuf_bringup.runner import ProgressBar
 from vuf_description.arms import ARMS
