@@ -5,6 +5,7 @@ import importlib
 import io
 import sys
 
+import numba
 import numpy as np
 
 import vuf_bringup.core_backend  # noqa: F401 - the run's kernels registered now, before the test empties the registry
@@ -28,6 +29,7 @@ def scaled(a, x):
 
 def test_a_cold_kernel_is_compiled_first_and_said(tmp_path, monkeypatch):
     monkeypatch.setattr(jit, "_REGISTRY", [])  # this test's kernel only, and gone after it
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "nbcache"))  # its cache too
     (tmp_path / "cold_kern.py").write_text(KERNEL)
     monkeypatch.syspath_prepend(str(tmp_path))
     module = importlib.import_module("cold_kern")

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -44,7 +45,8 @@ PROBE = textwrap.dedent('''
 
 def _probe(tmp_path, *args, **env):
     environ = {k: v for k, v in os.environ.items() if k not in ("NUMBA_DISABLE_JIT", "NUMBA_CACHE_DIR")}
-    environ.update(PYTHONPATH=str(tmp_path) + os.pathsep + environ.get("PYTHONPATH", ""), **env)
+    environ.update(PYTHONPATH=str(tmp_path) + os.pathsep + environ.get("PYTHONPATH", ""),
+                   NUMBA_CACHE_DIR=str(tmp_path / "nbcache"), **env)
     done = subprocess.run([sys.executable, "-c", PROBE, *args], cwd=tmp_path, env=environ,
                           capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr
@@ -62,7 +64,8 @@ def test_cold_then_warm_then_cold_after_an_edit(tmp_path):
     assert first["cold_after"] == [], "the compile was saved to disk"
     name, on_disk, loaded, where = first["status"][0]
     assert (name, on_disk, loaded) == ("kern.axpy", 1, 1)
-    assert where == str(tmp_path / "__pycache__") and any(p.suffix == ".nbi" for p in (tmp_path / "__pycache__").iterdir())
+    assert where.startswith(str(tmp_path / "nbcache") + os.sep), "under the digest directory of $NUMBA_CACHE_DIR"
+    assert any(p.suffix == ".nbi" for p in Path(where).iterdir())
 
     second = _probe(tmp_path, "warm")
     assert second["cold_before"] == [] and second["note"] == ""
@@ -83,8 +86,7 @@ def test_disabled_jit_runs_the_same_source_as_python(tmp_path):
     assert report["value"] == [1.0, 3.0, 5.0]
     assert report["cold_before"] == [] and report["note"] == "" and report["warmed"] == {}
     assert "cache_hits" not in report, "a plain Python function, no dispatcher"
-    assert not (tmp_path / "__pycache__").exists() or not any(
-        p.suffix in (".nbi", ".nbc") for p in (tmp_path / "__pycache__").iterdir())
+    assert not any(p.suffix in (".nbi", ".nbc") for p in tmp_path.rglob("*"))
 
 
 def test_a_node_says_once_that_it_compiles_else_loads_the_cache(monkeypatch):
@@ -108,3 +110,37 @@ def test_a_node_says_once_that_it_compiles_else_loads_the_cache(monkeypatch):
     logger = Logger()
     runtime._warm_kernels(logger)
     assert logger.lines == [] and warmed == [1], "warm: the cached code is loaded before the first message"
+
+
+def test_the_cache_directory_follows_every_kernel_source(tmp_path, monkeypatch):
+    """numba keys a cached kernel on its own file only: a caller in one module would keep an edited
+    callee's old code. The cache directory is therefore named by a digest of every kernel module
+    of our packages, so an edit of any of them starts from a cold cache."""
+    from vuf_msgs_py import jit
+
+    names = {(p.parent.name, p.name) for p in jit.kernel_sources()}
+    for module in (("vuf_msgs_py", "jit.py"), ("vuf_controller", "vuf.py"), ("vuf_controller", "controller_kernel.py"),
+                   ("vuf_description", "rbd_kernels.py"), ("vuf_arm_sim", "plant_kernels.py")):
+        assert module in names
+    assert jit.CACHE_DIR.endswith(os.sep + jit.source_digest())
+    copies = []
+    for path in jit.kernel_sources()[:3]:
+        copy = tmp_path / path.name
+        copy.write_bytes(path.read_bytes())
+        copies.append(copy)
+    monkeypatch.setattr(jit, "kernel_sources", lambda: copies)
+    before = jit.source_digest()
+    copies[-1].write_bytes(copies[-1].read_bytes() + b"\n# an edit of a callee\n")
+    assert jit.source_digest() != before
+
+
+def test_old_digest_directories_are_pruned(tmp_path):
+    from vuf_msgs_py import jit
+
+    for i, name in enumerate(["a" * 16, "b" * 16, "c" * 16, "d" * 16]):
+        (tmp_path / name).mkdir()
+        os.utime(tmp_path / name, (1000 + i, 1000 + i))
+    (tmp_path / "not-a-digest").mkdir()
+    jit._prune(tmp_path, keep="a" * 16)
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == ["a" * 16, "c" * 16, "d" * 16, "not-a-digest"], left

@@ -18,12 +18,16 @@ Options, and why:
 whether they still have to be compiled (`cold`, `compile_note`: the progress line and the
 nodes' log say so) and load what is cached before a timed loop (`warm`).
 
-Where the cache lives (numba's own rules, first that is writable): ``$NUMBA_CACHE_DIR``; the
-``__pycache__`` beside each module (the editable install: ros_ws/src/<pkg>/<pkg>/__pycache__;
-a colcon install: install/<pkg>/lib/python3.X/site-packages/<pkg>/__pycache__); the user's
-``~/.cache/numba``. Set ``NUMBA_CACHE_DIR`` when the install and the home are read-only.
-An entry is valid for one numba version, one source file content and one CPU model: another
-machine, or an edited module, compiles again (and says so).
+Where the cache lives: one directory per content of our kernel sources, ``<root>/<digest>``, set
+as numba's ``config.CACHE_DIR`` before any kernel is decorated. Why: numba keys a cached kernel
+on its own file only, so after an edit of a kernel another module's kernel calls (or an update
+of the install) the caller would keep running the old callee's code, silently. The digest
+covers every module of our packages that compiles kernels (`kernel_sources`), so any change
+there starts from a cold cache (and says so). ``<root>`` is ``$NUMBA_CACHE_DIR`` when set, else
+``numba-cache/`` beside this module (the editable install: ros_ws/src/vuf_msgs_py/vuf_msgs_py/;
+a colcon install: its site-packages), else ``~/.cache/vuf-force/numba`` when that is read-only.
+The `KEEP_DIGESTS` newest digests are kept, older ones removed. An entry is valid for one numba
+version and one CPU model: another machine compiles again (and says so).
 
 Reading the cache index uses numba internals (``Dispatcher._cache``, its index file): pinned
 numba versions only (requirements.lock, docker/Dockerfile); tests/vuf_msgs_py/test_jit.py checks
@@ -31,14 +35,82 @@ them, so a numba upgrade that moves them fails there, not in a run.
 """
 from __future__ import annotations
 
+import hashlib
+import importlib.util
 import os
+import shutil
+from pathlib import Path
 from typing import Callable, Dict, List, Tuple
 
 import numba
+import numba.core.config  # noqa: F401  (numba.config.CACHE_DIR is read when a kernel is decorated)
 
 DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 _OPTIONS = dict(cache=True, fastmath=False, error_model="python", nogil=True)
 _REGISTRY: List[Callable] = []
+PACKAGES = ("vuf_msgs_py", "vuf_description", "vuf_arm_sim", "vuf_controller", "vuf_bringup")
+KEEP_DIGESTS = 3
+_MARKERS = (b"vuf_msgs_py.jit import", b"from .jit import")
+
+
+def kernel_sources() -> List[Path]:
+    """Every module of our packages that compiles kernels (imports this decorator), and this one."""
+    found = [Path(__file__).resolve()]
+    for name in PACKAGES:
+        spec = importlib.util.find_spec(name)  # locates the package without importing it
+        for folder in (spec.submodule_search_locations or []) if spec else []:
+            for path in sorted(Path(folder).glob("*.py")):
+                if path.resolve() not in found and any(m in path.read_bytes() for m in _MARKERS):
+                    found.append(path.resolve())
+    return found
+
+
+def source_digest() -> str:
+    """A digest of the kernel sources' contents (names and bytes)."""
+    h = hashlib.sha256()
+    for path in kernel_sources():
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        return os.access(folder, os.W_OK)
+    except OSError:
+        return False
+
+
+def _cache_root() -> Path:
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"])
+    beside = Path(__file__).resolve().parent / "numba-cache"
+    return beside if _writable(beside) else Path.home() / ".cache" / "vuf-force" / "numba"
+
+
+def _prune(root: Path, keep: str) -> None:
+    """Remove all but the KEEP_DIGESTS newest digest directories (never `keep`)."""
+    try:
+        olds = sorted((d for d in root.iterdir() if d.is_dir() and d.name != keep and len(d.name) == 16),
+                      key=lambda d: d.stat().st_mtime, reverse=True)[KEEP_DIGESTS - 1:]
+    except OSError:
+        return
+    for old in olds:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _use_digest_cache() -> str:
+    root = _cache_root()
+    digest = source_digest()
+    folder = root / digest
+    folder.mkdir(parents=True, exist_ok=True)
+    os.utime(folder)
+    _prune(root, digest)
+    numba.config.CACHE_DIR = str(folder)
+    return str(folder)
+
+
+CACHE_DIR = "" if DISABLED else _use_digest_cache()
 
 
 def kernel(fn: Callable = None, **options):
