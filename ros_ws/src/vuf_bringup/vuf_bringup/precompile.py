@@ -73,7 +73,7 @@ def ensure_compiled(say: Optional[Callable[[str], None]] = None) -> bool:
     left = jit.cold()
     where = sorted({row[3] for row in jit.status()})
     say(f"compiled in {took:.1f} s" + (f"; still stale (not called by the warm-up runs): {left}" if left else "")
-        + (f"; cache: {', '.join(where)}" if len(where) <= 2 else f"; cache: {len(where)} __pycache__ directories"))
+        + (f"; cache: {', '.join(where)}" if len(where) <= 2 else f"; cache: {jit.CACHE_DIR or 'none'}"))
     return True
 
 
