@@ -39,22 +39,13 @@ def test_stiffness_seen_holds_without_information():
         assert stiffness_seen(s_ff, s_xx, *args, params, DT)[:2] == (s_ff, s_xx)
 
 
-def test_surface_rate_is_the_start_corrected_mean_of_the_offset_rate_until_k_is_known():
-    """No stiffness estimate yet: v_e is the exponentially weighted mean of delta_x' over the
-    samples since the touch, normalised by its weights (so a constant rate is seen at once);
-    checked against the weighted mean computed directly."""
-    tau = 0.5
-    a = math.exp(-DT / tau)
-    rates = np.r_[np.full(50, -5.1e-3), np.full(450, 2.0e-3)]  # the surface's rate, then a change
-    v = w = 0.0
-    for n, rate in enumerate(rates, start=1):
-        v, w = surface_rate(v, w, rate, 30.0, 0.0, True, tau, DT)
-        weights = a ** np.arange(n - 1, -1, -1)
-        assert v == pytest.approx(np.dot(weights, rates[:n]) / weights.sum(), rel=1e-9, abs=1e-15)
-        if n == 1:
-            assert v == rate
-    assert surface_rate(v, w, -5.1e-3, 0.0, 1e3, False, tau, DT) == (0.0, 0.0)
-    assert surface_rate(v, w, -5.1e-3, 0.0, 1e3, True, 0.0, DT) == (0.0, 0.0)
+def test_surface_rate_is_a_first_order_lag_of_the_offset_rate_until_k_is_known():
+    tau, v = 0.5, 0.0
+    for _ in range(500):   # 1 s of a constant -5.1 mm/s, no stiffness estimate yet
+        v = surface_rate(v, -5.1e-3, 30.0, 0.0, True, tau, DT)
+    assert v == pytest.approx(-5.1e-3 * (1 - math.exp(-1.0 / tau)), rel=1e-9)
+    assert surface_rate(v, -5.1e-3, 0.0, 1e3, False, tau, DT) == 0.0
+    assert surface_rate(v, -5.1e-3, 0.0, 1e3, True, 0.0, DT) == 0.0
 
 
 @settings(max_examples=200, deadline=None)
@@ -63,10 +54,10 @@ def test_surface_rate_follows_the_surface_not_the_tool(k_e, v_surface, v_tool):
     """A tool that does not follow the surface (pressing in or backing off at v_tool while the
     surface moves at v_surface): the force rate says so, f' = k_e (v_tool - v_surface), and the
     estimate converges to the surface's rate, not the tool's."""
-    tau, v, w = 0.1, 0.0, 0.0
+    tau, v = 0.1, 0.0
     f_dot = k_e * (v_tool - v_surface)
     for _ in range(int(1.0 / DT)):   # 10 tau
-        v, w = surface_rate(v, w, v_tool, f_dot, k_e, True, tau, DT)
+        v = surface_rate(v, v_tool, f_dot, k_e, True, tau, DT)
     assert v == pytest.approx(v_surface, abs=1e-4 * 8e-3 + 1e-12)
 
 

@@ -2,7 +2,7 @@
 
 Layouts (one float64 array each, built once per params object by `strategies.prepare`):
 
-* the step buffer: the 22 state fields (`STATE_FIELDS`, `S_*`), the 24 output fields
+* the step buffer: the 21 state fields (`STATE_FIELDS`, `S_*`), the 24 output fields
   (`OUTPUT_FIELDS`, `NS + i`), bools and ints as 0/1 and exact integers, strategies as their
   `vuf_msgs_py.state_layout.STRATEGY_IDS` (-1: none of them), then scratch (`W_STATE`): the
   kernel allocates nothing on its common path;
@@ -29,10 +29,10 @@ from .vuf import U_INIT, adapt_impedance_kernel, fc1_alpha, fc2_evaluate, sqrt, 
 
 STATE_FIELDS = ("strategy", "delta_x", "delta_xd", "f_last", "f_filt", "have_f", "y_m", "y_m_dot", "k_a", "d", "k",
                 "guard_violations", "sigma", "k_sw", "s_prev", "s_started", "touched", "rejected", "s_ff", "s_xx",
-                "v_e", "v_e_weight")
+                "v_e")
 (S_STRATEGY, S_X, S_XD, S_F_LAST, S_F_FILT, S_HAVE_F, S_Y_M, S_Y_M_DOT, S_K_A, S_D, S_K, S_GV, S_SIGMA, S_K_SW,
- S_S_PREV, S_S_STARTED, S_TOUCHED, S_REJECTED, S_S_FF, S_S_XX, S_V_E, S_V_E_W) = range(22)
-NS = 22
+ S_S_PREV, S_S_STARTED, S_TOUCHED, S_REJECTED, S_S_FF, S_S_XX, S_V_E) = range(21)
+NS = 21
 OUTPUT_FIELDS = ("delta_x", "delta_xd", "d", "k", "delta_d", "delta_k", "alpha", "beta1", "beta2", "k_a", "y_m", "e",
                  "ec", "guard_violations", "guard_active", "f", "f_r", "f_dot", "u", "s", "k_sw", "input_ok", "fault",
                  "strategy")
@@ -64,11 +64,11 @@ def _finite(x):
 
 @kernel
 def _state(b, strategy, x, v, f_last, f_filt, y_m, y_m_dot, k_a, d, k, gv, sigma, k_sw, s_prev, s_started,
-           touched, rejected, s_ff, s_xx, v_e, v_e_w):
+           touched, rejected, s_ff, s_xx, v_e):
     b[S_STRATEGY], b[S_X], b[S_XD], b[S_F_LAST], b[S_F_FILT], b[S_HAVE_F] = strategy, x, v, f_last, f_filt, 1.0
     b[S_Y_M], b[S_Y_M_DOT], b[S_K_A], b[S_D], b[S_K], b[S_GV] = y_m, y_m_dot, k_a, d, k, gv
     b[S_SIGMA], b[S_K_SW], b[S_S_PREV], b[S_S_STARTED], b[S_TOUCHED] = sigma, k_sw, s_prev, s_started, touched
-    b[S_REJECTED], b[S_S_FF], b[S_S_XX], b[S_V_E], b[S_V_E_W] = rejected, s_ff, s_xx, v_e, v_e_w
+    b[S_REJECTED], b[S_S_FF], b[S_S_XX], b[S_V_E] = rejected, s_ff, s_xx, v_e
 
 
 @kernel
@@ -96,7 +96,7 @@ def _switch(st, p):
     st[S_STRATEGY] = p[P_STRATEGY]
     st[S_Y_M], st[S_Y_M_DOT], st[S_K_A], st[S_D], st[S_K] = st[S_F_LAST], 0.0, 1.0, p[P_D], p[P_K]
     st[S_SIGMA] = st[S_K_SW] = st[S_S_PREV] = st[S_S_STARTED] = st[S_TOUCHED] = 0.0
-    st[S_S_FF] = st[S_S_XX] = st[S_V_E] = st[S_V_E_W] = 0.0
+    st[S_S_FF] = st[S_S_XX] = st[S_V_E] = 0.0
 
 
 @kernel
@@ -128,7 +128,7 @@ def step_kernel(prev, b, tab, f, f_r, f_r_dot, dt):
     elif strategy == CONSTANT:
         x, v = impedance_update(st[S_X], st[S_XD], f_r, f, p[P_M], p[P_D], p[P_K], dt, p[P_LIMIT])
         _state(b, CONSTANT, x, v, f, f_filt, f_r, 0.0, 1.0, p[P_D], p[P_K], st[S_GV], 0.0, 0.0, 0.0, 0.0, 0.0,
-               rejected, 0.0, 0.0, 0.0, 0.0)
+               rejected, 0.0, 0.0, 0.0)
         _output(b, x, v, p[P_D], p[P_K], 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, f_r, f_r - f, -f_dot, st[S_GV], 0.0, f, f_r,
                 f_dot, f_r, 0.0, 0.0, 1.0 if ok else 0.0, 0.0, CONSTANT)
     else:
@@ -138,7 +138,7 @@ def step_kernel(prev, b, tab, f, f_r, f_r_dot, dt):
             p[P_KSW_RATE], p[P_S_SCALE], p[P_SDOT_SCALE], p[P_E_EPS], p[P_PHI], p[P_K1], p[P_XE_DOT_HAT],
             p[P_K_E_HAT], p[P_V_MAX], p[P_V_APPROACH], p[P_LIMIT])
         _state(b, FTSMC, x, v, f, f_filt, f_r, 0.0, 1.0, p[P_D], p[P_K], st[S_GV], sigma, k_sw, s, 1.0,
-               1.0 if touched else 0.0, rejected, 0.0, 0.0, 0.0, 0.0)
+               1.0 if touched else 0.0, rejected, 0.0, 0.0, 0.0)
         _output(b, x, v, p[P_D], p[P_K], 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, f_r, e, f_r_dot - f_dot, st[S_GV], 0.0, f,
                 f_r, f_dot, 0.0, s, k_sw, 1.0 if ok else 0.0, 0.0, FTSMC)
     o = NS
@@ -184,11 +184,11 @@ def _vuf_mraic(st, b, p, tab, f, f_r, f_r_dot, f_dot, f_filt, ok, rejected, dt):
     y_m, y_m_dot, k_a, u, _ = mrac_update(st[S_Y_M], st[S_Y_M_DOT], st[S_K_A], f, f_dot, f_r, contact, p[P_GAMMA],
                                           p[P_EPSILON], p[P_ZETA], p[P_OMEGA_M], p[P_K_A_MIN], p[P_K_A_MAX],
                                           p[P_LEAK_TAU], dt)
-    v_e, v_e_w = surface_rate(st[S_V_E], st[S_V_E_W], st[S_XD], f_dot, k_seen, contact, p[P_SURFACE_RATE_TAU], dt)
+    v_e = surface_rate(st[S_V_E], st[S_XD], f_dot, k_seen, contact, p[P_SURFACE_RATE_TAU], dt)
     # damping on the velocity relative to the surface's: d (delta_x' - v_e) (see vuf.surface_rate)
     x, v = impedance_update(st[S_X], st[S_XD], u + d * v_e, f, p[P_M], d, k, dt, p[P_LIMIT])
     _state(b, VUF_MRAIC, x, v, f, f_filt, y_m, y_m_dot, k_a, d, k, violations, 0.0, 0.0, 0.0, 0.0, 0.0, rejected,
-           s_ff, s_xx, v_e, v_e_w)
+           s_ff, s_xx, v_e)
     _output(b, x, v, d, k, delta_d, delta_k, alpha, beta1, beta2, k_a, y_m, e, ec, violations,
             1.0 if violated else 0.0, f, f_r, f_dot, u, 0.0, 0.0, 1.0 if ok else 0.0, 0.0, VUF_MRAIC)
 

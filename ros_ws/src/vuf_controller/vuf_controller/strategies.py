@@ -63,7 +63,6 @@ class ControllerState:
     s_ff: float = 0.0       # vuf_mraic: windowed means of f'^2 and delta_x'^2 (vuf.stiffness_seen)
     s_xx: float = 0.0
     v_e: float = 0.0        # vuf_mraic: the surface's normal rate as the tool follows it (low-passed delta_x')
-    v_e_weight: float = 0.0  # vuf_mraic: 1 - a^n after n samples in contact (v_e's start-up correction)
 
 
 @dataclass(slots=True)

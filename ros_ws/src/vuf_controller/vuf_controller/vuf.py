@@ -109,12 +109,12 @@ def stiffness_seen_kernel(s_ff, s_xx, f_dot, x_rate, contact, stiffness_tau, dt)
 
 
 @kernel
-def surface_rate(v_e: float, weight: float, x_rate: float, f_dot: float, k_seen: float, contact: bool, tau: float,
-                 dt: float) -> Tuple[float, float]:
+def surface_rate(v_e: float, x_rate: float, f_dot: float, k_seen: float, contact: bool, tau: float,
+                 dt: float) -> float:
     """The surface's normal velocity x_e', estimated in contact as delta_x' - f' / k^ (the
     offset rate less the penetration rate the force shows, since f' = k_e (x' - x_e')),
     low-passed over `tau`; 0 out of contact (tau = 0: off, always 0).  While k^ is not yet
-    known (0) the offset rate alone is used.  Returns (v_e, weight).
+    known (0) the offset rate alone is used.
 
     Why: Eq. 30 damps the tool's own velocity, so on a surface moving at x_e' the steady force
     is u - d x_e' and an adaptive law must fight d x_e' through u; with d raised for a stiff
@@ -128,21 +128,12 @@ def surface_rate(v_e: float, weight: float, x_rate: float, f_dot: float, k_seen:
     tau, so tau can be short (0.1 s) without cancelling the damping of the tool's own
     transients. The contact loop (m s^2 + d s tau s / (1 + tau s) + k_e) stays stable for any
     d, tau > 0 (Routh: (m + d tau) k_e tau > m tau k_e).
-
-    The low-pass starts at the touch as the mean of the samples so far: an exponential mean
-    with its start-up bias removed (weight = 1 - a^n after n samples in contact, a = e^(-dt/tau);
-    the gain (1 - a) / weight is 1 at the first sample and tends to 1 - a). Started from 0
-    instead, v_e held the tool back for ~tau after the first touch of a surface coming toward it
-    while the force rose (incline, 1 N: overshoot 24 % -> 0 % at 3,064 N/m and 103 % -> 57 %
-    at 9,587 N/m; sine 57 % -> 3.5 % and 130 % -> 81 %; measured on the core backend, 8 s).
     """
     if tau <= 0.0 or not contact:
-        return 0.0, 0.0
+        return 0.0
     if k_seen > 0.0:
         x_rate = x_rate - f_dot / k_seen
-    a = math.exp(-dt / tau)
-    weight = a * weight + (1.0 - a)
-    return v_e + ((1.0 - a) / weight) * (x_rate - v_e), weight
+    return v_e + (1.0 - math.exp(-dt / tau)) * (x_rate - v_e)
 
 
 __all__ = ["LABELS", "adapt_impedance", "Fc1", "Fc2", "beta", "fc1_system", "fc2_system", "fc1_for", "fc2_for",
