@@ -26,7 +26,7 @@ $(STAMP): requirements.lock $(PKG_FILES)
 	# compat mode puts each package on sys.path, so a tests/<pkg> folder never shadows it
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --config-settings editable_mode=compat $(foreach p,$(PKGS),-e ros_ws/src/$(p))
 	$(BIN)/python -c "import rclpy, pinocchio, skfuzzy, rosbags, mcap_ros2; print('environment ready:', '$(VENV_ABS)')"
-	# numba compiles the per-step kernels once, here, into each package's __pycache__
+	# numba compiles the per-step kernels once, here, into vuf_msgs_py/numba-cache/<digest of the kernel sources>
 	$(BIN)/python -m vuf_bringup.precompile
 	touch $@
 

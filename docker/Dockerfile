@@ -26,11 +26,11 @@ RUN pip3 install --no-cache-dir --break-system-packages --no-deps numba==0.68.1 
 WORKDIR /ws
 COPY ros_ws/src /ws/src
 RUN . /opt/ros/jazzy/setup.sh && colcon build --event-handlers console_direct-
-# Compile the kernels once, at build: numba caches them beside the installed modules
-# (install/<pkg>/lib/python3.12/site-packages/<pkg>/__pycache__). The entries are for this
+# Compile the kernels once, at build: numba caches them in the installed vuf_msgs_py
+# (install/vuf_msgs_py/lib/python3.12/site-packages/vuf_msgs_py/numba-cache/<digest>). The entries are for this
 # build machine's CPU model: on another CPU the first run compiles again and says so (an
 # `ENV NUMBA_CPU_NAME=generic` before this line makes code that every x86-64 loads, at some
-# speed). A read-only install falls back to ~/.cache/numba; set NUMBA_CACHE_DIR when that is
+# speed). A read-only install falls back to ~/.cache/vuf-force/numba; set NUMBA_CACHE_DIR when that is
 # read-only too.
 RUN . /opt/ros/jazzy/setup.sh && . install/setup.sh && python3 -m vuf_bringup.precompile
 
