@@ -42,7 +42,9 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path, node_children, stop_vuf_run):
+def test_sigint_stops_every_node_and_leaves_a_complete_bag(tmp_path, ros_domain, node_children, stop_vuf_run):
+    # ros_domain: a domain of this test's own; in ROS's default domain 0 a graph another test
+    # (another pytest worker) runs there made this run refuse to start ("already runs mcap_recorder")
     out = tmp_path / "run"
     bag = out / "bag"
     proc = subprocess.Popen([VUF, "run", "plane", "--duration", "120", "--out", str(out)],

@@ -18,7 +18,7 @@ VUF = str(Path(sys.executable).with_name("vuf"))
 
 
 @pytest.mark.timeout(1200)  # start-up alone took 100 s beside three busy loops
-def test_overloaded_realtime_run_without_fifo_fails_safe(tmp_path):
+def test_overloaded_realtime_run_without_fifo_fails_safe(tmp_path, ros_domain):  # its own domain: see conftest
     out = tmp_path / "run"
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
     try:
