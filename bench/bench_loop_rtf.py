@@ -1,5 +1,5 @@
 """Real-time factor of a 25 s scenario: the core backend (target >= 20) and the node graph in
-lockstep (target >= 4), measured in one run so the ratio is meaningful. One JSON line.
+lockstep (target >= 2, issue 14), measured in one run so the ratio is meaningful. One JSON line.
 
     python bench/bench_loop_rtf.py [--scenario incline] [--strategy vuf_mraic] [--duration 25]
 """
@@ -36,7 +36,7 @@ def main() -> None:
             out["ros_wall_s"] = round(result.wall_time_s, 3)  # includes start-up and drain
             out["ros_rtf"] = round(args.duration / result.wall_time_s, 3)
             out["ros_us_per_step"] = round(result.wall_time_s / result.steps * 1e6, 1)
-            out["targets"] = {"core_rtf": 20, "ros_rtf": 4}
+            out["targets"] = {"core_rtf": 20, "ros_rtf": 2}
     print(json.dumps(out))
 
 

@@ -33,7 +33,9 @@ def _spin_until(executor, predicate, timeout, what):
 
 
 def _call(executor, future, what):
-    _spin_until(executor, future.done, 20.0, what)
+    # a hang guard: a parameter service's answer took longer than 20 s beside two busy loops and
+    # another test's graph (load average ~10)
+    _spin_until(executor, future.done, 90.0, what)
     return future.result()
 
 

@@ -57,7 +57,7 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
                              lambda m: events.append(m) if m.node == "/impedance_controller" and any(
                                  p.name == "d" for p in m.changed_parameters) else None,
                              qos_profile_parameter_events)
-    _graph(launch)
+    arm_sim = _graph(launch)
     _spin_until(executor, lambda: len(states) > 20, 60.0, "controller states")
 
     result = _vuf("param", "set", "/impedance_controller", "d", "60", executor=executor, timeout=180)
@@ -91,8 +91,13 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
     step_ns = int(STEP * 1e9)
     # a later sample at the probe means the echoed one was delivered or dropped (in-order per writer);
     # waiting for 100 more steps could outlast a graph near the end of its run on a loaded machine
-    _spin_until(executor, lambda: stamp in wrenches or max(wrenches) > stamp, 60.0,
-                "the echoed sample, or later ones, at the probe")
+    try:
+        _spin_until(executor, lambda: stamp in wrenches or max(wrenches) > stamp, 120.0,
+                    "the echoed sample, or later ones, at the probe")
+    except AssertionError as failed:  # say what the graph was doing (it failed once beside busy loops)
+        raise AssertionError(f"{failed}: echoed stamp {stamp}, probe has {len(wrenches)} samples up to "
+                             f"{max(wrenches)}; arm_sim exit code {arm_sim.poll()}, log tail:\n"
+                             f"{arm_sim.stderr_tail(20)}") from None
     assert doc["header"]["frame_id"] == "base_link" and stamp % step_ns == 0, doc["header"]
     if stamp not in wrenches:
         # our probe's keep-last reader dropped it on a loaded machine (it did under two busy loops);

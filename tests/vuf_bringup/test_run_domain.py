@@ -61,7 +61,9 @@ def test_second_terminal_lists_and_tunes_the_running_graph(ros_domain, stop_vuf_
         labels = [d["label"] for d in state["layout"]["dim"]]
         assert state["data"][labels.index("d")] == 60.0, state
         # a second graph in the same domain is refused, naming the domain
-        busy = vuf("run", "plane", "--duration", "1", "--out", str(tmp_path / "second"))
+        # a hang guard, not a timing bound: the refusal takes ~8-12 s on a quiet machine (start-up,
+        # discovery of the first graph, teardown) and over 60 s beside two busy loops and a graph
+        busy = vuf("run", "plane", "--duration", "1", "--out", str(tmp_path / "second"), timeout=240)
         assert busy.returncode == 1 and f"ROS_DOMAIN_ID {ros_domain} already runs" in busy.stderr, busy.stderr
         assert proc.poll() is None, "the first run goes on"
     finally:

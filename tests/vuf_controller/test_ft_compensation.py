@@ -164,3 +164,20 @@ def test_stage_drops_a_sample_with_a_bad_rotation():
     stage = ImpedanceStage(ControllerParams(strategy="constant"), ft_params=FtParams(zero_on_start=False))
     v = stage.step(DT, 1.0, DT, [1.0, 0, 0, 0, 0, 0], np.full((3, 3), np.nan))
     assert v["input_ok"] == 0.0 and stage.dropped == 1
+
+
+def test_reported_bias_and_weight_are_the_estimates_turned_into_base_axes():
+    """FtOutput.bias = R·b̂ and .weight = R·ŵ_g, with ŵ_g = [m g Rᵀ ẑ; ĉ × that] (the sensor frame's
+    view of the tool's weight, numpy's cross product as the independent check)."""
+    params = FtParams(zero_on_start=False, **TOOL)
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        R = _rot(rng.normal(size=3), rng.uniform(0.0, math.pi))
+        bias = rng.normal(size=6)
+        state = ft.FtState(bias, True)
+        _, out = ft.step(state, FtInputs(rng.normal(size=6), R), params, DT)
+        f_s = -TOOL["tool_mass"] * (R.T @ G)
+        w_g = np.concatenate((f_s, np.cross(TOOL["tool_com"], f_s)))
+        np.testing.assert_allclose(out.bias, np.concatenate((R @ bias[:3], R @ bias[3:])), atol=1e-13)
+        np.testing.assert_allclose(out.weight, np.concatenate((R @ w_g[:3], R @ w_g[3:])), atol=1e-13)
+        np.testing.assert_allclose(ft.tool_weight(params, R), w_g, atol=1e-13)

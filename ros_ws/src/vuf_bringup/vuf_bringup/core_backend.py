@@ -47,6 +47,7 @@ class CoreRunResult:
 
 
 def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None) -> CoreRunResult:
+    start = time.monotonic()  # the wall time counts the set-up (tables, kernels, writer) too
     run = scenario.run
     stage = ImpedanceStage(scenario.controller, ft_params=scenario.ft)
     sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
@@ -63,7 +64,6 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
     steps = StepBatch(writer, _slots(len(sim.output.q)))
     state_values = operator.itemgetter(*state_layout.IMPEDANCE_STATE_LABELS)
     diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
-    start = time.monotonic()
     last_report = 0.0
     try:
         while not sim.finished:

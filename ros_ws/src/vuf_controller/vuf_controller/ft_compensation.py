@@ -21,7 +21,8 @@ caller refuses while in contact. A window whose normal force moves away from its
 by more than `zero_tolerance` (a touch during it) is aborted and the old estimate kept; so is
 one whose force estimate exceeds `bias_limit` (a controller started while the tool presses:
 taring that press away would make the controller press twice as hard, unseen).
-Pure numpy: the impedance_controller node and the core backend step the same object.
+numpy and one numba kernel (`compensate`): the impedance_controller node and the core backend
+step the same object.
 """
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from typing import Tuple
 
 import numpy as np
+from vuf_msgs_py.jit import kernel
 
 _AXES = "fx, fy, fz, tx, ty, tz"
 
@@ -65,6 +67,7 @@ class FtParams:
         if isinstance(com, (tuple, list)) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in com):
             object.__setattr__(self, "tool_com", tuple(float(v) for v in com))
         self.validate()
+        object.__setattr__(self, "com", np.array(self.tool_com, dtype=float))  # ĉ as the kernel takes it
 
     def validate(self) -> None:
         from vuf_msgs_py.params import validate_fields
@@ -128,17 +131,38 @@ def request_zero(state: FtState, params: FtParams, in_contact: str) -> Tuple[FtS
     return start(state, params), True, f"zeroing: averaging the next {params.zero_samples} samples"
 
 
+@kernel
+def compensate(R, w, bias, mg, com, out):
+    """One sample's frames (module docstring), written out: numpy's small matmuls and np.cross
+    cost ~3-30 us each on 3-vectors, a step made six of them. Fills out (5, 6):
+    [0] w_S = blockdiag(Rᵀ, Rᵀ)·w; [1] ŵ_g = [F̂; ĉ × F̂], F̂ = m̂·g·Rᵀ·ẑ (row 2 of R);
+    [2] w_c = blockdiag(R, R)·(w_S − b̂ − ŵ_g); [3] R·b̂; [4] R·ŵ_g (base axes)."""
+    for h in range(2):
+        for i in range(3):
+            out[0, 3 * h + i] = R[0, i] * w[3 * h] + R[1, i] * w[3 * h + 1] + R[2, i] * w[3 * h + 2]
+    fx, fy, fz = mg * R[2, 0], mg * R[2, 1], mg * R[2, 2]
+    cx, cy, cz = com[0], com[1], com[2]
+    out[1, 0], out[1, 1], out[1, 2] = fx, fy, fz
+    out[1, 3], out[1, 4], out[1, 5] = cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx
+    for h in range(2):
+        for i in range(3):
+            acc_c = 0.0
+            acc_b = 0.0
+            acc_g = 0.0
+            for k in range(3):
+                j = 3 * h + k
+                acc_c += R[i, k] * (out[0, j] - bias[j] - out[1, j])
+                acc_b += R[i, k] * bias[j]
+                acc_g += R[i, k] * out[1, j]
+            out[2, 3 * h + i], out[3, 3 * h + i], out[4, 3 * h + i] = acc_c, acc_b, acc_g
+
+
 def tool_weight(params: FtParams, rotation: np.ndarray) -> np.ndarray:
     """ŵ_g (6,), sensor frame: F̂ = −m̂·Rᵀ·(0, 0, −g) = m̂·g·Rᵀ·ẑ, τ̂ = ĉ × F̂."""
-    fx, fy, fz = ((params.tool_mass * params.gravity) * np.asarray(rotation, dtype=float)[2]).tolist()
-    cx, cy, cz = params.tool_com
-    # ĉ × F̂ written out: np.cross costs ~30 µs on 3-vectors (its general axis handling), this ~1 µs
-    return np.array([fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx])
-
-
-def _rotate(R: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """blockdiag(R, R)·w, both halves in one small matmul: [f; τ]·Rᵀ."""
-    return w.reshape(2, 3).dot(R.T).ravel()
+    out = np.empty((5, 6))
+    compensate(np.asarray(rotation, dtype=float), np.zeros(6), np.zeros(6), params.tool_mass * params.gravity,
+               np.asarray(params.tool_com, dtype=float), out)
+    return out[1]
 
 
 def step(state: FtState, inputs: FtInputs, params: FtParams, dt: float) -> Tuple[FtState, FtOutput]:
@@ -146,8 +170,9 @@ def step(state: FtState, inputs: FtInputs, params: FtParams, dt: float) -> Tuple
     window counts samples) and kept for the common step signature."""
     R = np.asarray(inputs.rotation, dtype=float)
     w = np.asarray(inputs.wrench, dtype=float).reshape(6)
-    w_s = _rotate(R.T, w)
-    weight = tool_weight(params, R) if params.tool_mass > 0.0 else np.zeros(6)
+    frames = np.empty((5, 6))
+    compensate(R, w, state.bias, params.tool_mass * params.gravity, params.com, frames)
+    w_s, weight = frames[0], frames[1]
     event = ""
     if state.pending:
         fx = float(w[0])
@@ -171,8 +196,9 @@ def step(state: FtState, inputs: FtInputs, params: FtParams, dt: float) -> Tuple
                 else:
                     state = FtState(bias, True, 0, np.zeros(6), 0, 0.0, state.zeroings + 1)
                     event = f"zeroed on {count} samples: bias estimate (sensor frame) {_fmt(bias)}"
-    compensated = _rotate(R, w_s - state.bias - weight)
-    return state, FtOutput(compensated, _rotate(R, state.bias), _rotate(R, weight), bool(state.pending), event)
+                    frames = np.empty((5, 6))  # compensated with the new estimate, from this sample on
+                    compensate(R, w, bias, params.tool_mass * params.gravity, params.com, frames)
+    return state, FtOutput(frames[2], frames[3], frames[4], bool(state.pending), event)
 
 
 def _fmt(values: np.ndarray) -> str:

@@ -32,10 +32,12 @@ import numpy as np
 from vuf_msgs_py.state_layout import STRATEGY_IDS
 
 from . import controller_kernel as ck
+from . import table_cache
 from .packed import pack
 from .ftsmc import k_sw_table
 from .guard import MODES as GUARD_MODES
 from .params import ControllerParams
+from .rulebase import load_rule_base
 from .vuf import fc1_for, fc2_for
 
 @dataclass(slots=True)
@@ -181,7 +183,14 @@ def _pack_state(state: ControllerState) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def _fuzzy_tables(sigma_in: float, sigma_out: float, grid_points: int, rule_base: str):
-    return fc1_for(sigma_in, sigma_out, grid_points).table, fc2_for(rule_base, grid_points).table
+    """FC1's and FC2's tables, from the disk cache when this code built them before (ms, not
+    the 0.6-1.1 s of building them: `table_cache`); a bad rule base fails here either way."""
+    rules = load_rule_base(rule_base).rules
+    fc1 = table_cache.array(table_cache.key("fc1", float(sigma_in), float(sigma_out), int(grid_points)),
+                            lambda: fc1_for(sigma_in, sigma_out, grid_points).table)
+    fc2 = table_cache.array(table_cache.key("fc2", rules, int(grid_points)),
+                            lambda: fc2_for(rule_base, grid_points).table)
+    return fc1, fc2
 
 
 @lru_cache(maxsize=16)

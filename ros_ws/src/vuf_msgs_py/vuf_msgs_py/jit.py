@@ -81,7 +81,9 @@ def _writable(folder: Path) -> bool:
         return False
 
 
-def _cache_root() -> Path:
+def cache_root() -> Path:
+    """Where vuf-force keeps what it computes once per install (numba's kernels by source
+    digest; `vuf_controller.table_cache`'s tables)."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return Path(os.environ["NUMBA_CACHE_DIR"])
     beside = Path(__file__).resolve().parent / "numba-cache"
@@ -100,7 +102,7 @@ def _prune(root: Path, keep: str) -> None:
 
 
 def _use_digest_cache() -> str:
-    root = _cache_root()
+    root = cache_root()
     digest = source_digest()
     folder = root / digest
     folder.mkdir(parents=True, exist_ok=True)
