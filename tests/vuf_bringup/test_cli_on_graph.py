@@ -52,17 +52,22 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
                              lambda m: states.append(state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
     node.create_subscription(WrenchStamped, topics.WRENCH,
                              lambda m: wrenches.__setitem__(messages.stamp_ns(m.header.stamp), m), qos_for(topics.WRENCH))
-    events = []  # the controller's own record of the change, stamped with its sim-time clock
+    events, seen = [], []  # the controller's own record of the change, stamped with its sim-time clock
     node.create_subscription(ParameterEvent, "/parameter_events",
-                             lambda m: events.append(m) if m.node == "/impedance_controller" and any(
-                                 p.name == "d" for p in m.changed_parameters) else None,
+                             lambda m: seen.append(m.node) or (events.append(m) if m.node == "/impedance_controller" and any(
+                                 p.name == "d" for p in m.changed_parameters) else None),
                              qos_profile_parameter_events)
     arm_sim = _graph(launch)
     _spin_until(executor, lambda: len(states) > 20, 60.0, "controller states")
 
     result = _vuf("param", "set", "/impedance_controller", "d", "60", executor=executor, timeout=180)
     assert result.returncode == 0 and "Set parameter successful" in result.stdout, result
-    _spin_until(executor, lambda: events, 60.0, "the parameter event of the change")
+    try:
+        _spin_until(executor, lambda: events, 60.0, "the parameter event of the change")
+    except AssertionError as failed:  # it failed once beside two busy loops: say what did arrive
+        applied = [s["t"] for s in states if s["d"] == 60.0][:1]
+        raise AssertionError(f"{failed}: {len(seen)} parameter events from {sorted(set(seen))}; {len(states)} "
+                             f"states up to t = {states[-1]['t']}, d = 60 from t = {applied}; set: {result}") from None
     at_set = messages.stamp_ns(events[0].stamp) * 1e-9
     _spin_until(executor, lambda: states[-1]["t"] > at_set + 20 * STEP, 60.0, "states after the change")
     first_new = next((s["t"] for s in states if s["d"] == 60.0), None)
