@@ -14,7 +14,7 @@ from rcl_interfaces.msg import ParameterEvent
 from rclpy.qos import qos_profile_parameter_events
 from std_msgs.msg import Float64MultiArray
 
-from vuf_msgs_py import messages, state_layout, topics
+from vuf_msgs_py import cdr, messages, state_layout, topics
 from vuf_msgs_py.qos import qos_for
 
 VUF = str(Path(sys.executable).with_name("vuf"))
@@ -45,31 +45,54 @@ def _graph(launch, *arm_args):
     return launch.start("arm_sim", *arm_args)
 
 
+class _Decoded(list):
+    """A probe subscription's messages, taken as CDR bytes and decoded when the test reads them.
+    Why: rclpy's own deserialisation of a labelled Float64MultiArray costs the probe more than the
+    graph's step beside busy loops, and the EventsExecutor queues an event per message without
+    bound, so a probe that falls behind answers ever later (a parameter event and the echoed
+    sample waited behind ~20 s of backlog in two loaded runs)."""
+
+    def __init__(self, decode):
+        super().__init__()
+        self.raw, self._decode = [], decode
+
+    def take(self, data: bytes) -> None:
+        self.raw.append(data)
+
+    def update(self) -> "_Decoded":
+        self.extend(self._decode(d) for d in self.raw[len(self):])
+        return self
+
+
+def _state(data: bytes):
+    return state_layout.unpack(*cdr.read_float64_multi_array(data))
+
+
 def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
     _context, node, executor = ros_probe
-    states, wrenches = [], {}
-    node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE,
-                             lambda m: states.append(state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
-    node.create_subscription(WrenchStamped, topics.WRENCH,
-                             lambda m: wrenches.__setitem__(messages.stamp_ns(m.header.stamp), m), qos_for(topics.WRENCH))
+    state_list, wrench_list = _Decoded(_state), _Decoded(cdr.read_wrench_stamped)
+    node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE, state_list.take,
+                             qos_for(topics.IMPEDANCE_STATE), raw=True)
+    node.create_subscription(WrenchStamped, topics.WRENCH, wrench_list.take, qos_for(topics.WRENCH), raw=True)
+    states = state_list  # read through update() wherever the test looks at them
     events, seen = [], []  # the controller's own record of the change, stamped with its sim-time clock
     node.create_subscription(ParameterEvent, "/parameter_events",
                              lambda m: seen.append(m.node) or (events.append(m) if m.node == "/impedance_controller" and any(
                                  p.name == "d" for p in m.changed_parameters) else None),
                              qos_profile_parameter_events)
     arm_sim = _graph(launch)
-    _spin_until(executor, lambda: len(states) > 20, 60.0, "controller states")
+    _spin_until(executor, lambda: len(state_list.raw) > 20, 60.0, "controller states")
 
     result = _vuf("param", "set", "/impedance_controller", "d", "60", executor=executor, timeout=180)
     assert result.returncode == 0 and "Set parameter successful" in result.stdout, result
     try:
         _spin_until(executor, lambda: events, 60.0, "the parameter event of the change")
     except AssertionError as failed:  # it failed once beside two busy loops: say what did arrive
-        applied = [s["t"] for s in states if s["d"] == 60.0][:1]
+        applied = [s["t"] for s in state_list.update() if s["d"] == 60.0][:1]
         raise AssertionError(f"{failed}: {len(seen)} parameter events from {sorted(set(seen))}; {len(states)} "
                              f"states up to t = {states[-1]['t']}, d = 60 from t = {applied}; set: {result}") from None
     at_set = messages.stamp_ns(events[0].stamp) * 1e-9
-    _spin_until(executor, lambda: states[-1]["t"] > at_set + 20 * STEP, 60.0, "states after the change")
+    _spin_until(executor, lambda: state_list.update()[-1]["t"] > at_set + 20 * STEP, 60.0, "states after the change")
     first_new = next((s["t"] for s in states if s["d"] == 60.0), None)
     assert first_new is not None, sorted({(s["d"], s["strategy_id"]) for s in states})
     assert all(s["d"] == 40.0 for s in states if s["t"] < first_new)
@@ -96,9 +119,13 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
     step_ns = int(STEP * 1e9)
     # a later sample at the probe means the echoed one was delivered or dropped (in-order per writer);
     # waiting for 100 more steps could outlast a graph near the end of its run on a loaded machine
+    wrenches = {}
+
+    def arrived() -> bool:
+        wrenches.update((w.t_ns, w) for w in wrench_list.update()[len(wrenches):])
+        return stamp in wrenches or max(wrenches) > stamp
     try:
-        _spin_until(executor, lambda: stamp in wrenches or max(wrenches) > stamp, 120.0,
-                    "the echoed sample, or later ones, at the probe")
+        _spin_until(executor, arrived, 120.0, "the echoed sample, or later ones, at the probe")
     except AssertionError as failed:  # say what the graph was doing (it failed once beside busy loops)
         raise AssertionError(f"{failed}: echoed stamp {stamp}, probe has {len(wrenches)} samples up to "
                              f"{max(wrenches)}; arm_sim exit code {arm_sim.poll()}, log tail:\n"
@@ -110,10 +137,10 @@ def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
         assert min(wrenches) <= stamp <= max(wrenches), (stamp, min(wrenches), max(wrenches))
         return
     published = wrenches[stamp]
-    assert published.header.frame_id == "base_link"
-    for axis in "xyz":
-        assert doc["wrench"]["force"][axis] == getattr(published.wrench.force, axis)
-        assert doc["wrench"]["torque"][axis] == getattr(published.wrench.torque, axis)
+    assert published.frame_id == "base_link"
+    for i, axis in enumerate("xyz"):
+        assert doc["wrench"]["force"][axis] == published.values[i]
+        assert doc["wrench"]["torque"][axis] == published.values[3 + i]
 
 
 def test_hz_of_joint_states_in_realtime_mode(launch):

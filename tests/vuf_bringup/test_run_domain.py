@@ -101,3 +101,23 @@ def test_domain_choice_and_refusals(monkeypatch):
         free.release()
     result = vuf("run", "plane", "--domain", "3", "--isolated")
     assert result.returncode == 2 and "not allowed with argument" in result.stderr
+
+
+def test_one_graph_per_domain_on_this_machine_is_a_lock(ros_domain):
+    """The lock answers at once whatever the load (discovery alone let a second graph join the
+    first beside busy loops); another process sees the holder's pid; closing releases it."""
+    held, holder = domains.lock_graph(ros_domain)
+    try:
+        assert held is not None and holder == ""
+        probe = ("import sys; from vuf_bringup import domain as d; h, who = d.lock_graph(int(sys.argv[1])); "
+                 "print('free' if h is not None else 'held by ' + who)")
+        other = subprocess.run([sys.executable, "-c", probe, str(ros_domain)], capture_output=True, text=True,
+                               timeout=120)
+        assert other.stdout.strip() == f"held by {os.getpid()}", other
+    finally:
+        held.close()
+    again, _ = domains.lock_graph(ros_domain)
+    assert again is not None
+    again.close()
+    with pytest.raises(ValueError):
+        domains.lock_graph(500)

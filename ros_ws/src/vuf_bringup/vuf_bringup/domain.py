@@ -76,6 +76,33 @@ def lock_free_domain() -> Domain:
     raise RuntimeError(f"no free ROS_DOMAIN_ID in {ISOLATED_IDS.start}..{ISOLATED_IDS.stop - 1}")
 
 
+def lock_graph(domain_id: int) -> "tuple[Optional[IO], str]":
+    """(handle, "") holding the machine-wide lock "a vuf graph runs in this domain", or (None,
+    the holder's pid) when another run holds it. Why a lock as well as looking at the graph:
+    discovery is a best effort in time (a fresh participant saw a running graph only after
+    more than 4 s on a loaded machine, and a second graph then joined the first); on one
+    machine the lock answers at once and always. Graphs on other machines are found by
+    discovery only (GraphRun._refuse_busy_domain)."""
+    path = f"/tmp/vuf-graph-domain-{check_domain_id(domain_id, 'domain')}.lock"
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        os.fchmod(fd, 0o666)  # another user's run must be able to take it after this one
+    except OSError:
+        pass  # not ours: its owner made it shareable
+    handle = os.fdopen(fd, "r+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = handle.read().strip() or "unknown"
+        handle.close()
+        return None, holder
+    handle.seek(0)
+    handle.truncate()
+    handle.write(str(os.getpid()))
+    handle.flush()
+    return handle, ""
+
+
 def choose(domain: Optional[int] = None, isolated: bool = False) -> Domain:
     """The domain of one run: --domain N, --isolated, or the environment's."""
     if domain is not None and isolated:

@@ -183,6 +183,12 @@ class GraphRun:
         lock = None
         if self.domain_id is None:
             self.domain_id, lock = lock_domain()
+        graph_lock, holder = domains.lock_graph(self.domain_id)
+        if graph_lock is None:
+            if lock is not None:
+                lock.close()
+            raise DomainBusy(f"ROS_DOMAIN_ID {self.domain_id} already runs a vuf graph started on this machine "
+                             f"(pid {holder}): stop it, or choose another domain (--domain N, --isolated)")
         base = joined_env(self.domain_id) if self.join else isolated_env(self.domain_id)
         env = self._env = node_environment(self.scenario, base)
         params = write_params_files(node_parameters(self.scenario, self.bag_dir), self.out_dir / "params")
@@ -217,6 +223,7 @@ class GraphRun:
                 context.try_shutdown()
                 if lock is not None:
                     lock.close()
+                graph_lock.close()
 
     def _refuse_busy_domain(self, probe, executor) -> None:
         """DomainBusy if nodes of ours already run in the domain: two graphs in one domain
