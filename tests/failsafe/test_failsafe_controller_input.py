@@ -38,8 +38,8 @@ def test_bad_samples_held_and_stale_input_retracts(launch, ros_probe):
     _context, node, executor = ros_probe
     states, offsets, diags = {}, {}, []
     node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE,
-                             lambda m: states.__setitem__(round(state_layout.from_message(m)["t"] * 1e9),
-                                                          state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
+                             lambda data: _keep(states, state_layout.from_cdr(data)), qos_for(topics.IMPEDANCE_STATE),
+                             raw=True)  # cheap for the probe: see state_layout.from_cdr
     node.create_subscription(Vector3Stamped, topics.OFFSET,
                              lambda m: offsets.__setitem__(messages.stamp_ns(m.header.stamp), m.vector),
                              qos_for(topics.OFFSET))
@@ -118,3 +118,7 @@ def test_bad_samples_held_and_stale_input_retracts(launch, ros_probe):
     assert diags[-1][0] == k * DT_NS and diags[-1][1].message == "ok"
     for s in states.values():
         assert all(math.isfinite(v) for v in s.values())
+
+
+def _keep(states, state):
+    states[round(state["t"] * 1e9)] = state

@@ -42,8 +42,12 @@ def _call(executor, future, what):
 def test_force_above_f_max_retracts_and_latches_until_reset(launch, ros_probe):
     _context, node, executor = ros_probe
     states, diags = [], []
+    # CDR bytes, read with the nodes' own decoder: rclpy's deserialisation of a labelled state cost
+    # the probe more than a graph step beside busy loops, and the EventsExecutor queues an event
+    # per message without bound, so the probe fell ever further behind (30 s after a reset)
     node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE,
-                             lambda m: states.append(state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
+                             lambda data: states.append(state_layout.from_cdr(data)),
+                             qos_for(topics.IMPEDANCE_STATE), raw=True)
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
                              lambda m: diags.extend((messages.seconds(messages.stamp_ns(m.header.stamp)), s)
                                                     for s in m.status if s.name == "impedance_controller"),

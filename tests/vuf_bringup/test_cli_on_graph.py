@@ -64,13 +64,9 @@ class _Decoded(list):
         return self
 
 
-def _state(data: bytes):
-    return state_layout.unpack(*cdr.read_float64_multi_array(data))
-
-
 def test_param_set_get_and_echo_on_the_graph(launch, ros_probe):
     _context, node, executor = ros_probe
-    state_list, wrench_list = _Decoded(_state), _Decoded(cdr.read_wrench_stamped)
+    state_list, wrench_list = _Decoded(state_layout.from_cdr), _Decoded(cdr.read_wrench_stamped)
     node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE, state_list.take,
                              qos_for(topics.IMPEDANCE_STATE), raw=True)
     node.create_subscription(WrenchStamped, topics.WRENCH, wrench_list.take, qos_for(topics.WRENCH), raw=True)

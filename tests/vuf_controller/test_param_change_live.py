@@ -29,7 +29,8 @@ def test_live_changes(launch, ros_probe):
     _context, node, executor = ros_probe
     states = []
     node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE,
-                             lambda m: states.append(state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
+                             lambda data: states.append(state_layout.from_cdr(data)), qos_for(topics.IMPEDANCE_STATE),
+                             raw=True)  # cheap for the probe: see state_layout.from_cdr
     launch.start("impedance_controller", "-p", "use_sim_time:=true", "-p", "strategy:=constant", "-p", "d:=40.0",
                  "-p", "wait_for_matches:=['/impedance/offset=1', '/impedance/state=1']")
     launch.start("ik_pid", "-p", "use_sim_time:=true")

@@ -37,8 +37,8 @@ def test_zero_ft_accepted_out_of_contact_refused_in_contact(launch, ros_probe):
     _context, node, executor = ros_probe
     states = {}
     node.create_subscription(Float64MultiArray, topics.IMPEDANCE_STATE,
-                             lambda m: states.__setitem__(round(state_layout.from_message(m)["t"] * 1e9),
-                                                          state_layout.from_message(m)), qos_for(topics.IMPEDANCE_STATE))
+                             lambda data: _keep(states, state_layout.from_cdr(data)), qos_for(topics.IMPEDANCE_STATE),
+                             raw=True)  # cheap for the probe: see state_layout.from_cdr
     node.create_subscription(Vector3Stamped, topics.OFFSET, lambda m: None, qos_for(topics.OFFSET))
     pub_wrench = node.create_publisher(WrenchStamped, topics.WRENCH, qos_for(topics.WRENCH))
     pub_pose = node.create_publisher(PoseStamped, topics.EE_POSE, qos_for(topics.EE_POSE))
@@ -108,3 +108,7 @@ def test_zero_ft_accepted_out_of_contact_refused_in_contact(launch, ros_probe):
     dropped = pressed["dropped"]
     nxt = paired_step(BIAS + 3.1)
     assert lost not in states and nxt["dropped"] == dropped + 1, nxt
+
+
+def _keep(states, state):
+    states[round(state["t"] * 1e9)] = state

@@ -58,3 +58,12 @@ def test_stamp_is_t_in_ns():
     assert state_layout.stamp_ns(b"\x00\x01\x00\x00") is None
     assert state_layout.stamp_ns(cdr.float64_multi_array("t,d", [float("nan"), 1.0])) is None
     assert state_layout.stamp_ns(cdr.float64_multi_array("t,d", [float("inf"), 1.0])) is None
+
+
+def test_from_cdr_reads_the_bytes_as_from_message_reads_the_message():
+    from rclpy.serialization import serialize_message
+    from vuf_msgs_py import state_layout as sl
+
+    values = {label: float(i) * 0.5 - 3.0 for i, label in enumerate(sl.IMPEDANCE_STATE_LABELS)}
+    msg = sl.to_message(values)
+    assert sl.from_cdr(serialize_message(msg)) == sl.from_message(msg) == values

@@ -84,6 +84,14 @@ def from_message(msg) -> Dict[str, float]:
     return unpack([d.label for d in msg.layout.dim], list(msg.data))
 
 
+def from_cdr(data: bytes) -> Dict[str, float]:
+    """`from_message` of the CDR bytes of a Float64MultiArray (a raw subscription, a bag record):
+    the nodes' own decoder, without building rclpy's 60 MultiArrayDimension objects."""
+    from .cdr import read_float64_multi_array
+
+    return unpack(*read_float64_multi_array(data))
+
+
 def stamp_ns(data: bytes) -> Optional[int]:
     """The sim time (ns) of the CDR bytes of an /impedance/state message: its ``t`` value;
     None when the bytes do not hold a labelled state that starts with ``t``."""
