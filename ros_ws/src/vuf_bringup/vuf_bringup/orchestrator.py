@@ -199,13 +199,16 @@ class GraphRun:
         executor.add_node(probe)
         start = time.monotonic()
         try:
-            with _signals_as_interrupt():
+            with _signals_as_interrupt(executor) as loop:
                 if self.join:
-                    self._refuse_busy_domain(probe, executor)
-                self._start(env, params, probe, executor, ("mcap_recorder", "impedance_controller", "ik_pid"))
-                self._start(env, params, probe, executor, ("arm_sim",))
-                self._wait_for_arm_sim(probe, executor)
-                counts = self._drain_recorder(probe, executor)
+                    self._refuse_busy_domain(probe, loop)
+                self._start(env, params, probe, loop, ("mcap_recorder", "impedance_controller", "ik_pid"))
+                clock = self._watch_clock(probe)
+                # arm_sim's first tick proves it runs: it may step (and freeze) before the
+                # probe has discovered its node name
+                self._start(env, params, probe, loop, ("arm_sim",), proven=lambda: clock.latest is not None)
+                self._wait_for_arm_sim(probe, loop, clock)
+                counts = self._drain_recorder(probe, loop)
             self._stop_all()
             wall = time.monotonic() - start
             return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts, dict(self.lost), self.domain_id)
@@ -236,11 +239,12 @@ class GraphRun:
                                  f"graph is there; stop it, or choose another domain (--domain N, --isolated)")
             executor.spin_once(timeout_sec=0.05)
 
-    def _start(self, env, params, probe, executor, names) -> None:
+    def _start(self, env, params, probe, executor, names, proven: Callable[[], bool] = lambda: False) -> None:
         for name in names:
             cmd = executable_command(name) + ["--ros-args", "--params-file", str(params[name])]
             self.processes[name] = NodeProcess(name, cmd, env)
-        wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()))
+        wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()),
+                       proven=proven)
 
     def _start_foxglove(self) -> None:
         cmd = executable_command("foxglove_bridge") + ["--ros-args", "-p", f"port:={self.foxglove_port}"]
@@ -256,34 +260,35 @@ class GraphRun:
                 self._stop_all()
                 raise NodeDied(name, code, tail)
 
-    def _wait_for_arm_sim(self, probe, executor) -> None:
+    @staticmethod
+    def _watch_clock(probe) -> "_ClockWatch":
         from rosgraph_msgs.msg import Clock
         from vuf_msgs_py.qos import qos_for
 
-        latest = [0.0]
+        watch = _ClockWatch()
+        watch.subscription = probe.create_subscription(Clock, topics.CLOCK_TOPIC, watch.on_clock,
+                                                       qos_for(topics.CLOCK_TOPIC))
+        return watch
 
-        def on_clock(msg) -> None:
-            latest[0] = msg.clock.sec + msg.clock.nanosec * 1e-9
-
-        sub = probe.create_subscription(Clock, topics.CLOCK_TOPIC, on_clock, qos_for(topics.CLOCK_TOPIC))
+    def _wait_for_arm_sim(self, probe, executor, clock: "_ClockWatch") -> None:
         arm = self.processes["arm_sim"]
         last_report = 0.0
-        seen, moved_at = latest[0], time.monotonic()
+        seen, moved_at = clock.latest, time.monotonic()
         while arm.poll() is None:
             self._check_alive(allow_finished="arm_sim")  # it may finish between the two polls
             executor.spin_once(timeout_sec=0.05)
-            if latest[0] != seen:
-                seen, moved_at = latest[0], time.monotonic()
+            if clock.latest != seen:
+                seen, moved_at = clock.latest, time.monotonic()
                 if self.foxglove_port is not None and "foxglove_bridge" not in self.processes:
                     self._start_foxglove()
             elif time.monotonic() - moved_at > self.stall_timeout_s:  # arm_sim alone bounds each step
-                raise RunStalled(f"sim time stood at {seen:.3f} s for {self.stall_timeout_s:g} s of wall time while "
-                                 f"arm_sim ran; stopping the nodes (bag so far: {self.bag_dir})")
+                raise RunStalled(f"sim time stood at {seen or 0.0:.3f} s for {self.stall_timeout_s:g} s of wall "
+                                 f"time while arm_sim ran; stopping the nodes (bag so far: {self.bag_dir})")
             if self.progress and time.monotonic() - last_report > 0.2:
-                self.progress(latest[0])
+                self.progress(clock.latest or 0.0)
                 last_report = time.monotonic()
         self._check_alive(allow_finished="arm_sim")
-        probe.destroy_subscription(sub)
+        probe.destroy_subscription(clock.subscription)
         if self.progress:
             self.progress(self.scenario.run.duration)
 
@@ -302,6 +307,7 @@ class GraphRun:
         while time.monotonic() < deadline:
             self._check_alive(allow_finished="arm_sim")
             if not client.wait_for_service(timeout_sec=1.0):
+                executor.check()
                 continue
             future = client.call_async(Trigger.Request())
             while not future.done() and time.monotonic() < deadline:
@@ -328,21 +334,54 @@ class GraphRun:
         return stop_many([p for p in self.processes.values() if p.popen.returncode is None])
 
 
+class _ClockWatch:
+    """The latest /clock time arm_sim published (None before its first tick)."""
+
+    def __init__(self) -> None:
+        self.latest: Optional[float] = None
+        self.subscription = None
+
+    def on_clock(self, msg) -> None:
+        self.latest = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+
+class _InterruptibleExecutor:
+    """The run loop's executor: a stop signal noted by the handler is raised as
+    KeyboardInterrupt here, after spin_once has returned, in our own Python code."""
+
+    def __init__(self, executor) -> None:
+        self.executor = executor
+        self.signum: Optional[int] = None
+
+    def spin_once(self, timeout_sec: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_sec)
+        self.check()
+
+    def check(self) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+
+
 @contextlib.contextmanager
-def _signals_as_interrupt():
-    """SIGINT and SIGTERM raise KeyboardInterrupt in the run loop. Python's own handlers replace
+def _signals_as_interrupt(executor):
+    """SIGINT and SIGTERM end the run loop with KeyboardInterrupt. Python's own handlers replace
     rclpy's, which would shut the probe's context down first: a call on it could then fail with
-    an RCLError instead (exit code 1, not 130) and skip the orderly stop. Main thread only."""
+    an RCLError instead (exit code 1, not 130) and skip the orderly stop. The handler only notes
+    the signal: raised in the handler, the interrupt could land inside rclpy's C++ (converting
+    a callback's message), where pybind11 turns it into a RuntimeError (exit 1 again).
+    Yields the executor the loop must spin. Main thread only."""
+    checked = _InterruptibleExecutor(executor)
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield checked
         return
 
-    def interrupt(_signum, _frame):
-        raise KeyboardInterrupt
+    def interrupt(signum, _frame):
+        checked.signum = signum
 
     previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        yield checked
+        checked.check()  # a signal after the loop's last spin is not lost
     finally:  # None: the previous handler was not set from Python (rclpy's own)
         signal.signal(signal.SIGTERM, previous[signal.SIGTERM] or signal.SIG_DFL)
         signal.signal(signal.SIGINT, previous[signal.SIGINT] or signal.default_int_handler)

@@ -150,8 +150,10 @@ def wait_until(predicate: Callable[[], bool], timeout: float, poll: Callable[[],
 
 
 def wait_for_nodes(probe_node, executor, names: Sequence[str], timeout: float = 20.0,
-                   processes: Sequence[NodeProcess] = ()) -> None:
-    """Spin `executor` until every name in `names` is in the graph seen by `probe_node`.
+                   processes: Sequence[NodeProcess] = (),
+                   proven: Callable[[], bool] = lambda: False) -> None:
+    """Spin `executor` until every name in `names` is in the graph seen by `probe_node`, or
+    `proven()` holds (a message from the nodes proves they run before discovery may say so).
 
     Fails early, naming the process, if one of `processes` exits while we wait."""
     wanted = {n.lstrip("/") for n in names}
@@ -161,6 +163,8 @@ def wait_for_nodes(probe_node, executor, names: Sequence[str], timeout: float = 
             if proc.poll() is not None:
                 raise RuntimeError(f"node {proc.name!r} died (exit code {proc.poll()}) before joining "
                                    f"the graph; last stderr lines:\n{proc.stderr_tail()}")
+        if proven():
+            return True
         present = {name for name, _ns in probe_node.get_node_names_and_namespaces()}
         return wanted <= present
 
