@@ -83,18 +83,22 @@ def test_stale_offsets_hold_the_joints_with_damping(launch, ros_probe):
     _context, node, executor = ros_probe
     stop_ns = 300_000_000  # the "controller" answers up to here, then falls silent
     graph = Graph(node, offset=lambda stamp: 0.0 if stamp <= stop_ns else None)
-    launch.start("ik_pid", *IK_PID)
-    # 0.3 s: long enough that no answered step is missed on a loaded machine (0.02 s missed one)
-    sim = launch.start("arm_sim", *ARM, "-p", "duration:=1.2", "-p", "lockstep_timeout:=0.3")
+    # arm_sim counts a command as missed when it comes later than lockstep_timeout of wall time,
+    # while this test sees it whenever it comes: the timeout must outlast any answer of the probe
+    # -> ik_pid -> arm_sim chain (0.02 s missed one on a loaded machine, 0.3 s one beside two busy
+    # loops), and the unanswered steps each cost it. A short input_timeout (5 steps) keeps those few.
+    timeout_ns = 10_000_000
+    launch.start("ik_pid", *IK_PID, "-p", f"input_timeout:={timeout_ns * 1e-9}")
+    sim = launch.start("arm_sim", *ARM, "-p", "duration:=1.2", "-p", "lockstep_timeout:=2.0")
     _run(launch, executor, sim, graph)
     _finite(graph)
     answered = sorted(graph.torques)
     gap = [t for t in range(0, max(graph.joints) + 1, DT_NS) if t not in graph.torques]
     # unanswered: the states after the last offset, until it is input_timeout old (arm_sim missed them)
-    assert gap == list(range(stop_ns + DT_NS, stop_ns + TIMEOUT_NS + DT_NS, DT_NS)), (gap[:3], gap[-3:])
+    assert gap == list(range(stop_ns + DT_NS, stop_ns + timeout_ns + DT_NS, DT_NS)), (gap[:3], gap[-3:])
     assert answered[-1] == max(graph.joints)
     stale = graph.status("ik_pid", 3)
-    assert stale and stale[0][0] == stop_ns + TIMEOUT_NS + DT_NS, "reported at the first held answer"
+    assert stale and stale[0][0] == stop_ns + timeout_ns + DT_NS, "reported at the first held answer"
     assert "stale offsets" in stale[0][1].message and "held with damping" in stale[0][1].message
     assert len(stale) <= 1 + 0.85 // 1.0
     misses = [s for _t, s in graph.status("arm_sim")][-1]

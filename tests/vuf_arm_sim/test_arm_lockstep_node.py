@@ -11,7 +11,9 @@ from vuf_msgs_py import messages, topics
 from vuf_msgs_py.qos import qos_for
 
 PERIOD_NS = 2_000_000
-TIMEOUT_S = 0.3
+# The probe holds each answer 0.1 s, after receiving the state as late as a loaded machine makes
+# it: a timeout close to the hold would count misses the test did not make.
+TIMEOUT_S = 1.0
 
 
 def _spin_until(executor, predicate, timeout, what):
