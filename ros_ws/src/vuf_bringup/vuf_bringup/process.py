@@ -161,8 +161,8 @@ def wait_for_nodes(probe_node, executor, names: Sequence[str], timeout: float = 
     def seen() -> bool:
         for proc in processes:
             if proc.poll() is not None:
-                raise RuntimeError(f"node {proc.name!r} died (exit code {proc.poll()}) before joining "
-                                   f"the graph; last stderr lines:\n{proc.stderr_tail()}")
+                raise RuntimeError(f"node {proc.name!r} died (exit code {proc.poll()}) before this process saw "
+                                   f"it in the graph; last stderr lines:\n{proc.stderr_tail()}")
         if proven():
             return True
         present = {name for name, _ns in probe_node.get_node_names_and_namespaces()}
