@@ -103,7 +103,15 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
         executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, "finished", False):
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except RuntimeError:
+                # rclpy's handler shuts the context down on SIGINT/SIGTERM from its own thread, so
+                # a callback already running can still publish into it (rclpy's RCLError "publisher's
+                # context is invalid"): that is the stop asked for, not a failure of the node
+                if rclpy.ok():
+                    raise
+                break
         code = int(getattr(node, "exit_code", 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
