@@ -88,18 +88,18 @@ def test_lockstep_run_stays_on_the_normal_scheduler(tmp_path, ros_domain):
     assert reports and set(reports) == {"SCHED_OTHER"}
 
 
-def test_a_graph_that_stops_making_progress_ends_the_run(tmp_path, ros_domain, ros_probe):
-    """A livelocked or frozen node (here arm_sim stopped by SIGSTOP after its first step)
-    must not hang the run: no sim-time progress for stall_timeout_s raises and stops every node."""
-    from rosgraph_msgs.msg import Clock
+def test_a_graph_that_stops_making_progress_ends_the_run(tmp_path, ros_domain):
+    """A livelocked or frozen node (here arm_sim stopped by SIGSTOP once the orchestrator has
+    seen sim time move) must not hang the run: no sim-time progress for stall_timeout_s raises
+    and stops every node."""
     from vuf_bringup.orchestrator import RunStalled
-    from vuf_msgs_py.qos import qos_for
 
-    _context, node, executor = ros_probe
-    ticks = []
-    node.create_subscription(Clock, topics.CLOCK_TOPIC, ticks.append, qos_for(topics.CLOCK_TOPIC))
+    # the orchestrator's own progress report is the event: a tick seen by another participant
+    # can come before the orchestrator has discovered arm_sim, and a frozen process never answers
+    moving = threading.Event()
     sc = scenarios.load("incline", duration=30.0)
-    graph = GraphRun(sc, tmp_path, domain_id=ros_domain, stall_timeout_s=3.0)
+    graph = GraphRun(sc, tmp_path, domain_id=ros_domain, stall_timeout_s=3.0,
+                     progress=lambda t: moving.set() if t > 0.0 else None)
     outcome = {}
 
     def run():
@@ -111,9 +111,8 @@ def test_a_graph_that_stops_making_progress_ends_the_run(tmp_path, ros_domain, r
     runner = threading.Thread(target=run, daemon=True)
     runner.start()
     deadline = time.monotonic() + 90.0
-    while not ticks:
+    while not moving.wait(timeout=0.1):
         assert time.monotonic() < deadline and runner.is_alive(), outcome
-        executor.spin_once(timeout_sec=0.05)
     os.kill(graph.processes["arm_sim"].pid, signal.SIGSTOP)
     runner.join(timeout=60.0)
     assert not runner.is_alive(), "the run did not end"
