@@ -130,7 +130,7 @@ def test_core_run_with_an_unstable_impedance_on_a_stiff_wall_is_stopped(tmp_path
     x = s["ee_x"]
     v_in = np.max(np.diff(x)) / sc.run.dt  # fastest approach toward the wall in the run
     f_max = SafetyParams().f_max
-    assert m["peak_force_N"] <= 1.2 * f_max + sc.environment.k_e * v_in * sc.run.dt, (m["peak_force_N"], v_in)
+    assert m["force"]["peak_force_N"] <= 1.2 * f_max + sc.environment.k_e * v_in * sc.run.dt, (m["force"]["peak_force_N"], v_in)
     assert "PROTECTIVE STOPS      1" in summary(outcome) and "RUN FAILED" in summary(outcome)
 
 

@@ -39,7 +39,7 @@ def test_overloaded_realtime_run_without_fifo_fails_safe(tmp_path, ros_domain): 
     if metrics["protective_stops"]:
         assert "PROTECTIVE STOPS" in run.stdout and "RUN FAILED" in run.stdout, run.stdout
     # failing safe
-    assert metrics["peak_force_N"] <= 1.2 * SafetyParams().f_max, metrics["peak_force_N"]
+    assert metrics["force"]["peak_force_N"] <= 1.2 * SafetyParams().f_max, metrics["force"]["peak_force_N"]
     assert metrics["peak_joint_speed"]["ratio"] <= 1.0, metrics["peak_joint_speed"]
     # the bag opens and holds every step of arm_sim's state
     series = load_series(out / "bag")

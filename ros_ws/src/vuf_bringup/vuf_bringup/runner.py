@@ -171,7 +171,7 @@ def summary(outcome: RunOutcome) -> str:
                 f"rms {num(m['force_measured']['rms_error_N'], ' N')}"] if m.get("force_measured") else []),
              f"  guard (Sec. 3.3)      {guard_line(m.get('guard'))}",
              *([f"  domain   {outcome.domain}"] if outcome.domain else []),
-             f"  peak force            {num(m.get('peak_force_N'), ' N', '{:.2f}', 'n/a')}",
+             f"  peak force            {num(f['peak_force_N'], ' N', '{:.2f}', 'n/a')}",
              *_health_lines(m),
              f"  recorder {'lost ' + str(m['recorder_lost']) if m.get('recorder_lost') else 'lost nothing'}",
              f"  bag      {outcome.bag_dir}",

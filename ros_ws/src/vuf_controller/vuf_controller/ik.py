@@ -37,6 +37,14 @@ Joints = Tuple[float, float, float, float, float, float]
 _ND, _F64 = np.ndarray, np.dtype(np.float64)
 
 
+def plain_arrays(p, R, q_current) -> bool:
+    """True when (p, R, q_current) are float64 ndarrays of shapes (3,), (3, 3), (6,): what the
+    kernels take as they are (both solvers' fast path); anything else goes through checking."""
+    return (type(p) is _ND and type(R) is _ND and type(q_current) is _ND and p.dtype is _F64
+            and R.dtype is _F64 and q_current.dtype is _F64 and p.shape == (3,)
+            and R.shape == (3, 3) and q_current.shape == (6,))
+
+
 def _meta(lo: float, hi: float, unit: str, description: str) -> dict:
     return {"range": (lo, hi), "unit": unit, "description": description}
 
@@ -219,9 +227,7 @@ class ArmIK:
 
     def solve(self, p: Sequence[float], R, q_current: Sequence[float]) -> IKResult:
         """The solution nearest q_current (paper's rule: theta1 first), as an `IKResult`."""
-        if not (type(p) is _ND and type(R) is _ND and type(q_current) is _ND and p.dtype is _F64
-                and R.dtype is _F64 and q_current.dtype is _F64 and p.shape == (3,)
-                and R.shape == (3, 3) and q_current.shape == (6,)):
+        if not plain_arrays(p, R, q_current):
             arrays = self._arrays(p, R, q_current)
             if isinstance(arrays, IKResult):
                 return arrays

@@ -35,7 +35,7 @@ import numpy as np
 from vuf_description.rbd_kernels import CHAIN_COLUMNS, FRAME_COLUMNS, WORLD_SIZE, frame_world, world_model
 from vuf_msgs_py.jit import kernel
 
-from .ik import IKParams, IKResult, solved
+from .ik import IKParams, IKResult, plain_arrays, solved
 from .ik_kernel import finite
 
 _CONVERGED = 1e-13  # m or rad: iterating further only meets rounding
@@ -50,7 +50,6 @@ N_PACKED = FRAME + FRAME_COLUMNS
 # out vector: q (6), nearest position (3), residual
 OUT_Q, OUT_NEAR, OUT_RES = 0, 6, 9
 OK, FAILED, NON_FINITE = 0, 1, 2
-_ND, _F64 = np.ndarray, np.dtype(np.float64)
 
 
 @kernel
@@ -196,9 +195,7 @@ class DLSIK:
 
     def solve(self, p, R, q_current) -> IKResult:
         """The pose (p, R) from the seed q_current; q_current back with ok False on bad input."""
-        if not (type(p) is _ND and type(R) is _ND and type(q_current) is _ND and p.dtype is _F64
-                and R.dtype is _F64 and q_current.dtype is _F64 and p.shape == (3,)
-                and R.shape == (3, 3) and q_current.shape == (6,)):
+        if not plain_arrays(p, R, q_current):
             checked = self._checked(p, R, q_current)
             if isinstance(checked, IKResult):
                 return checked

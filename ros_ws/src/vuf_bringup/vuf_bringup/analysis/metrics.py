@@ -14,7 +14,8 @@ window) are None (JSON null), never NaN.
 `health_metrics` turns arm_sim's final /diagnostics report into the run's health: protective
 stops (count and reason; a run that needed one has ``failed`` set) and, in real-time mode,
 whether the graph kept up (in-time share, missed commands, overloaded 1 s windows).
-`peak_metrics` adds the peak force and the fastest joint against its velocity limit.
+`peak_metrics` adds the fastest joint against its velocity limit (the peak force is in the force
+blocks, true and measured).
 """
 from __future__ import annotations
 
@@ -184,11 +185,9 @@ def health_metrics(report: Mapping[str, str], mode: str) -> Dict[str, Any]:
 
 
 def peak_metrics(series: Mapping[str, Any], velocity_limits: np.ndarray) -> Dict[str, Any]:
-    """``peak_force_N`` (max of the force trace) and ``peak_joint_speed`` (the largest |q̇_i| /
-    limit_i over the run, with the joint and its speed) from series['force'] and
-    series['joint_velocity'] (N×n)."""
-    f = np.asarray(series.get("force", []), dtype=float)
-    out: Dict[str, Any] = {"peak_force_N": float(np.max(f)) if f.size else None, "peak_joint_speed": None}
+    """``peak_joint_speed``: the largest |q̇_i| / limit_i over the run, with the joint and its
+    speed, from series['joint_velocity'] (N×n); None without joint states."""
+    out: Dict[str, Any] = {"peak_joint_speed": None}
     qd = np.asarray(series.get("joint_velocity", np.zeros((0, 0))), dtype=float)
     if qd.ndim == 2 and qd.size and qd.shape[1] == len(velocity_limits):
         ratio = np.abs(qd) / np.asarray(velocity_limits, dtype=float)
