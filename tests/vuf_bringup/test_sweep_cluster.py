@@ -40,21 +40,34 @@ def test_runs_go_to_the_clusters_workers_and_a_rerun_reuses_all_six(tmp_path, ca
 
 
 def test_a_worker_killed_mid_sweep_loses_no_run(tmp_path):
+    """The worker killed is one that holds a 60 s run (seconds of work, so it is mid-run when
+    the SIGKILL lands, however loaded the machine): that run is retried on the other worker or
+    fails saying KilledWorker; a run the worker had already delivered keeps its record."""
+    from vuf_bringup.sweep.grid import expand
+
+    grid = [("duration", ["3", "4", "60"]), ("task.f_r", ["2", "5"])]
+    long_runs = {spec.run_id for spec in expand(["plane"], grid, strategy="constant")
+                 if spec.resolved["duration"] == 60.0}
+    assert len(long_runs) == 2
     out = tmp_path / "sweep"
     log = tmp_path / "sweep.log"
     with DaskCluster(tmp_path / "cluster", workers=2) as cluster:
-        cmd = [str(Path(sys.executable).with_name("vuf")), "sweep", "plane", *GRID, "--duration", "3",
+        info = cluster.info()
+        cmd = [str(Path(sys.executable).with_name("vuf")), "sweep", "plane", "--strategy", "constant",
+               *[arg for key, values in grid for arg in ("--grid", f"{key}={','.join(values)}")],
                "--scheduler", cluster.address, "--out", str(out)]
         with open(log, "w") as stream:
             sweep = subprocess.Popen(cmd, stdout=stream, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         try:
-            runs = out / "runs"
-            wait_until(lambda: runs.is_dir() and any(runs.glob("*.json")), "first finished run", proc=sweep)
-            busy = {}
-            wait_until(lambda: busy.update({w: k for w, k in cluster.processing().items() if k}) or busy,
-                  "a worker with a run", proc=sweep)
-            victim = sorted(busy)[0]
-            info = cluster.info()
+            held = {}
+
+            def holding_a_long_run():
+                held.update({w: [k for k in keys if k.split("-")[2] in long_runs]
+                             for w, keys in cluster.processing().items()})
+                return any(held.values())
+
+            wait_until(holding_a_long_run, "a worker with a 60 s run", proc=sweep)
+            victim = sorted(w for w, keys in held.items() if keys)[0]
             survivor = next(w for w in info if w != victim)
             cluster.kill_worker(cluster.started_pid(info[victim]["pid"]))
             code = sweep.wait(timeout=600)
@@ -69,7 +82,7 @@ def test_a_worker_killed_mid_sweep_loses_no_run(tmp_path):
     failed = [r for r in records.values() if r["status"] != "ok"]
     assert code == len(failed), text  # the exit status counts the failures
     assert all(r["status"] == "ok" or "KilledWorker" in r["error"] for r in records.values()), text
-    for key in busy[victim]:  # what the killed worker was running: retried on the other one (or failed, said so)
+    for key in held[victim]:  # mid-run when it died: retried on the other worker, or failed, said so
         record = records[key.split("-")[2]]
         assert record["status"] == "failed" or record["worker"] == survivor, (record, text)
     assert "sweep done: 6/6 runs recorded" in text
