@@ -28,3 +28,18 @@ def test_moving_surface_settles_at_the_closed_form(d, v_s):
 def test_bad_input_is_named():
     with pytest.raises(ValueError, match="k_e"):
         run(ControllerParams(), 0.0, 0.0)
+
+
+@pytest.mark.parametrize("k_e", [3064.0, 9587.0])
+def test_the_surface_fit_removes_the_touch_overshoot_on_a_perfect_arm(k_e):
+    """A 1 N touch of a surface coming at the incline's 5.14 mm/s: without the tool's position
+    the law cannot tell k_e from the surface's rate and overshoots far past DESIGN §10's 10 %;
+    with it it stays within it, and never leaves the surface. bandwidth_tau = 0: a perfect arm
+    has no joint loop to ring, so neither the damping floor nor the fitted rate's low-pass
+    (both there for the arm's sake) is needed."""
+    params = ControllerParams(f_r=1.0, bandwidth_tau=0.0)
+    blind = run(params, k_e, -1.8 / 350.0, measured=False)
+    fitted = run(params, k_e, -1.8 / 350.0)
+    assert blind.overshoot_N > 0.1 * params.f_r
+    assert fitted.overshoot_N <= 0.1 * params.f_r and fitted.samples_out_of_contact == 0
+    assert fitted.final_force_N == pytest.approx(1.0, abs=0.01)

@@ -12,6 +12,7 @@ sample (tests/vuf_bringup/test_run_backends.py compares the bags message for mes
 """
 from __future__ import annotations
 
+import math
 import operator
 import time
 from dataclasses import dataclass
@@ -77,7 +78,7 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
                 steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), t_ns, before=topics.OFFSET)
             # impedance_controller: the numbers the node decodes from the wrench (and pose) → offset and state
             rotation = messages.matrix_from_quaternion(quaternion) if scenario.ft.tool_pose else None
-            values = stage.step(messages.seconds(t_ns), w[0], run.dt, w, rotation)
+            values = stage.step(messages.seconds(t_ns), w[0], run.dt, w, rotation, p[0] if scenario.ft.tool_pose else math.nan)
             delta_x = values["delta_x"]
             # ik_pid: joint state + offset → torque
             inputs = InnerLoopInputs(messages.seconds(t_ns), q, qd, delta_x)

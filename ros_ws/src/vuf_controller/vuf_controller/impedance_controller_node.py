@@ -19,10 +19,13 @@ F/T zeroing and tool gravity compensation (ft_compensation.py, parameters ``ft.*
 The sensor is zeroed on the first ``ft.zero_samples`` samples (``ft.zero_on_start``) and on
 ``~/zero_ft`` (std_srvs/Trigger), which is refused while in contact with the reason; while a
 zeroing runs the strategy holds its offset. Zeroings are logged with the estimate; the bias
-and weight removed from each sample are on /impedance/state (``ft_*`` labels).
+and weight removed from each sample are on /impedance/state (``ft_*`` labels). The pose's
+position along x is the measured tool position the vuf_mraic strategy fits the surface with
+(``controller.surface_id_rel_err``, `surface_id`); without ``ft.tool_pose`` it has none.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Dict, Tuple
 
@@ -68,7 +71,8 @@ class ImpedanceControllerNode(Node):
         self.params.listeners.append(self._on_params)
         self.stage = ImpedanceStage(self.params["controller"], self.params["safety"], self.params["ft"])
         self.pending = []  # samples not answered yet: before the gate opened, or waiting for their pose
-        self.poses: Dict[int, np.ndarray] = {}  # stamp -> tool rotation, waiting for the wrench of that stamp
+        # stamp -> (tool rotation, tool x), waiting for the wrench of that stamp
+        self.poses: Dict[int, Tuple[np.ndarray, float]] = {}
         self.diag_gate = safety.DiagnosticsGate()
         self.last_out_ns = -1  # stamp of the last answer (the watchdog answers each tick once)
         # Publishers
@@ -129,7 +133,7 @@ class ImpedanceControllerNode(Node):
             rotation = np.array(messages.matrix_from_quaternion(msg.values[3:]))
         except ValueError:  # paired all the same: the stage drops that wrench with the reason
             rotation = np.full((3, 3), np.nan)
-        self.poses[msg.t_ns] = rotation
+        self.poses[msg.t_ns] = (rotation, msg.values[0])
         if len(self.poses) > MAX_UNPAIRED:
             del self.poses[min(self.poses)]
         self._drain()
@@ -141,8 +145,8 @@ class ImpedanceControllerNode(Node):
         paired = self.params["ft"].tool_pose
         answered = 0
         for stamp, wrench in self.pending:
-            rotation = self.poses.pop(stamp, None) if paired else None
-            if paired and rotation is None:
+            pose = self.poses.pop(stamp, None) if paired else None
+            if paired and pose is None:
                 if not self.poses or max(self.poses) < stamp:
                     break  # its pose is not there yet: answer in stamp order when it comes
                 # poses come in stamp order on one reliable topic: a later one means this one is lost
@@ -151,7 +155,8 @@ class ImpedanceControllerNode(Node):
                 answered += 1
                 continue
             latched = self.stage.fault
-            values = self.stage.step(messages.seconds(stamp), wrench[0], dt, wrench, rotation)
+            rotation, x_tool = pose if pose is not None else (None, math.nan)
+            values = self.stage.step(messages.seconds(stamp), wrench[0], dt, wrench, rotation, x_tool)
             if self.stage.fault and not latched:  # the log says it, not only /diagnostics
                 self.get_logger().error(f"force fault latched: {self.stage.fault}; retracting along -x "
                                         f"until ~/reset")

@@ -120,7 +120,7 @@ class ImpedanceStage:
         return self.guard.dropped
 
     def step(self, t: float, f: float, dt: float, wrench: Optional[Sequence[float]] = None,
-             rotation: Optional[np.ndarray] = None) -> Dict[str, float]:
+             rotation: Optional[np.ndarray] = None, x_tool: float = math.nan) -> Dict[str, float]:
         """Eq. 1 / Eq. 30 for one sample of the measured force f (N) at sim time t (s); `wrench`
         (force then torque, base axes, f = wrench[0]) is screened whole when given, else f alone.
         `rotation` (3, 3): the sensor (tool0) frame → base at this sample; None = base axes.
@@ -148,7 +148,7 @@ class ImpedanceStage:
             self.state = replace(strategies.initial_state(self.params), delta_x=before.retract.x)
         if self.ft_state.pending or self.ft_event.startswith("zeroed"):  # taring: Δx held
             return self._holding(t, guard.f_held, reason)
-        inputs = strategies.ControllerInputs(f=guard.f_held)
+        inputs = strategies.ControllerInputs(f=guard.f_held, x_tool=x_tool)
         try:
             self.state, out = strategies.step(self.state, inputs, self.params, dt)
         except (ArithmeticError, ValueError):  # a corrupted state (ftsmc's table lookup raises on NaN)

@@ -99,7 +99,8 @@ class ControllerParams:
                                "approaches faster than this (default 0.01 m/s; 0 = no cap)")
     bandwidth_tau: float = _p(0.06, 0.0, 10.0, "s",
                               "in contact d >= bandwidth_tau * k^, k^ the contact stiffness the loop sees "
-                              "(vuf.stiffness_seen): the force loop k^ / d stays below 1 / bandwidth_tau "
+                              "(vuf.stiffness_seen or the surface fit): the force loop k^ / d stays below "
+                              "1 / bandwidth_tau; the fitted surface rate reaches v_e over it too "
                               "(default 0.06 s; 0 = off)")
     surface_rate_tau: float = _p(0.1, 0.0, 100.0, "s",
                                  "in contact the damping acts on delta_x' - v_e, v_e = delta_x' - f' / k^ "
@@ -109,6 +110,15 @@ class ControllerParams:
                          "in contact d >= zeta_min * 2 sqrt(m k^): no less than this damping ratio of the "
                          "impedance on the stiffness seen (default 1: critically damped; 0 = off)")
     stiffness_tau: float = _p(0.05, 1e-3, 10.0, "s", "window of the stiffness estimate k^ (default 0.05 s)")
+    surface_id_rel_err: float = _p(0.1, 0.0, 1.0, "",
+                                   "with the tool's measured position (/ee_pose x, paired by stamp), k^ and the "
+                                   "surface's rate come from the fit f = k_e (x - x_e(t)) over stiffness_tau "
+                                   "(surface_id) once the standard error of its k^ is below this fraction of k^; "
+                                   "v_e then follows the fitted rate low-passed over bandwidth_tau (default 0.1; "
+                                   "0 = off: k^ and v_e from the commanded rate alone)")
+    surface_id_resolution: float = _p(0.005, 1e-6, 10.0, "N",
+                                      "the force resolution the fit assumes at least (its residual's floor), so "
+                                      "a noise-free sensor needs real excitation too (default 0.005 N)")
     d_min: float = _p(5.0, 1e-3, 1e5, "N*s/m", "lower bound of the adapted damping (> 0; default 5)")
     d_max: float = _p(5000.0, 1e-3, 1e6, "N*s/m", "upper bound of the adapted damping (default 5000)")
     k_max: float = _p(5000.0, 0.0, 1e6, "N/m", "upper bound of the adapted stiffness (k >= 0; default 5000)")

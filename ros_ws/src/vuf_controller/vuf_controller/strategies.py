@@ -6,7 +6,8 @@ Strategies (params.strategy, switchable between steps):
 * ``vuf_mraic`` : FC1 -> alpha, FC2 -> (delta_d, delta_k) on inputs relative to f_r, MRAC -> u = k_a f_r,
   then Eq. 30 with d, k adapted as `vuf.adapt_impedance` says (integrate: relative rates, default;
   offset: d0 (1 + fc2_scale delta_d)), floored by the stiffness the loop sees (`vuf.stiffness_seen`),
-  damping the velocity relative to the surface's (`vuf.surface_rate`), bounded and passed through
+  damping the velocity relative to the surface's (`vuf.surface_rate`; with the tool's measured
+  position, k^ and the surface's rate from the fit of `surface_id`), bounded and passed through
   the stability guard.
 * ``ftsmc``     : the terminal sliding-mode reconstruction of `ftsmc.py`.
 
@@ -24,6 +25,7 @@ a step costs the kernel call and two small objects.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
 from functools import lru_cache
 from typing import Dict, Optional, Tuple
@@ -65,6 +67,20 @@ class ControllerState:
     s_ff: float = 0.0       # vuf_mraic: windowed means of f'^2 and delta_x'^2 (vuf.stiffness_seen)
     s_xx: float = 0.0
     v_e: float = 0.0        # vuf_mraic: the surface's normal rate as the tool follows it (low-passed delta_x')
+    # vuf_mraic with the measured tool position: surface_id's forgotten sums over [xi, 1, s] and f,
+    # the tool's position at the touch and the k^ last taken (0: none)
+    id_xx: float = 0.0
+    id_x1: float = 0.0
+    id_xs: float = 0.0
+    id_11: float = 0.0
+    id_1s: float = 0.0
+    id_ss: float = 0.0
+    id_fx: float = 0.0
+    id_f1: float = 0.0
+    id_fs: float = 0.0
+    id_ff: float = 0.0
+    id_x_touch: float = 0.0
+    id_k: float = 0.0
 
 
 @dataclass(slots=True)
@@ -74,6 +90,7 @@ class ControllerInputs:
     f: float                         # measured contact force, N (>= 0 when pressing)
     f_r: Optional[float] = None      # desired force, N (None: params.f_r)
     f_r_dot: float = 0.0             # its rate, N/s
+    x_tool: float = math.nan         # the tool's measured position along the force axis, m (NaN: none)
 
 
 @dataclass(slots=True)
@@ -213,7 +230,7 @@ def prepare(params: ControllerParams) -> None:
     global _params, _tab
     tab = _table(params)
     if _params is None:
-        _KERNEL(_pack_state(initial_state(params)), _EMPTY(ck.NBUF), tab, 0.0, params.f_r, 0.0, 1e-3)
+        _KERNEL(_pack_state(initial_state(params)), _EMPTY(ck.NBUF), tab, 0.0, params.f_r, 0.0, math.nan, 1e-3)
     _tab = tab
     _params = params
 
@@ -231,7 +248,7 @@ def step(state: ControllerState, inputs: ControllerInputs, params: ControllerPar
     if f_r is None:
         f_r = params.f_r
     buf = _EMPTY(ck.NBUF)
-    keep = _KERNEL(prev, buf, _tab, inputs.f, f_r, inputs.f_r_dot, dt)
+    keep = _KERNEL(prev, buf, _tab, inputs.f, f_r, inputs.f_r_dot, inputs.x_tool, dt)
     out = _NEW(_OutputView)
     out._buf = buf
     if keep:
