@@ -106,6 +106,20 @@ def pid_states(draw):
     return pid.PIDState(draw(vec), draw(st.one_of(st.none(), vec)), draw(vec), tau)
 
 
+def test_pid_torque_stays_finite_when_finite_inputs_overflow():
+    """Found by the property below in CI: q = 1.8e308 against a held target of -1e300 makes e
+    infinite, and e * dt with dt frozen to 0 was NaN; q and qd of 1.8e308 and opposite signs
+    make kp e + kd (qd_des - qd) inf - inf. Both must still give a finite torque within limits."""
+    held = pid.PIDState(integral=(1e300,) * 6, q_des=(1e300,) * 5 + (-1e300,), tau_g=(1e300,) * 6,
+                        tau=(0.0,) * 6)
+    q = [1e300] * 5 + [1.797693124862316e308]
+    _new, out = pid.step(held, pid.PIDInputs(q, [1e300] * 6, [math.nan] * 6, [], []), pid.PIDParams(), math.nan)
+    assert _within(out.tau), out
+    _new, out = pid.step(pid.PIDState(), pid.PIDInputs([1.79e308] * 6, [-1.79e308] * 6, [0.0] * 6, [0.0] * 6,
+                                                       [0.0] * 6), pid.PIDParams(), 0.002)
+    assert _within(out.tau), out
+
+
 @given(state=pid_states(), q=_vector(WILD), qd=_vector(WILD), q_des=_vector(WILD), qd_des=_vector(WILD),
        tau_g=_vector(WILD), dt=st.one_of(st.just(0.002), WILD))
 @RUN

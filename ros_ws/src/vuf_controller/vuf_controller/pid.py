@@ -235,9 +235,12 @@ def law(q, qd, q_des, qd_des, tau_g, integral, rows, dt, check=True):
         kp, ki, kd, bound, lim = rows[j, 0], rows[j, 1], rows[j, 2], rows[j, 3], rows[j, 4]
         e = q_des[j] - q[j]
         acc0 = integral[j]
-        acc = acc0 + e * dt
+        acc = acc0 + e * dt if dt > 0.0 else acc0  # dt = 0 freezes it (and an infinite e * 0 is NaN)
         acc = bound if acc > bound else (-bound if acc < -bound else acc)
         u = tau_g[j] + kp * e + ki * acc + kd * (qd_des[j] - qd[j])
+        if u != u:  # finite inputs so large that the terms overflow to inf - inf: gravity alone
+            g = tau_g[j]
+            u, acc = (g if g == g else 0.0), acc0
         if u > lim or u < -lim:
             if (u > 0.0) == (e > 0.0):  # integrating would push further into the limit
                 acc = acc0
