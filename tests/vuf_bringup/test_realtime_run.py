@@ -33,6 +33,10 @@ def test_realtime_parameters_and_environment():
     lockstep = scenarios.load("incline", ["realtime_priority=30"], duration=1.0)
     params = node_parameters(lockstep, Path("/tmp/bag"))
     assert all(params[n]["realtime_priority"] == 0 for n in (*LOOP, "mcap_recorder"))
+    # a lockstep step waits for its command longer than a loaded machine's slowest first answer,
+    # and gives up before the orchestrator's stall guard would
+    from vuf_bringup.orchestrator import STALL_TIMEOUT_S
+    assert 10.0 <= params["arm_sim"]["lockstep_timeout"] < STALL_TIMEOUT_S
     assert "RMW_FASTRTPS_PUBLICATION_MODE" not in node_environment(lockstep, {})
 
 

@@ -43,8 +43,14 @@ STEPPED_TOPICS = ARM_SIM_STEPPED + (
     topics.OFFSET, topics.IMPEDANCE_STATE, topics.REFERENCE_POSE, topics.TORQUE_CMD)
 NODES = ("mcap_recorder", "impedance_controller", "ik_pid", "arm_sim")
 # No sim-time progress for this long ends a run; arm_sim's final acknowledgement wait (20 s)
-# and its lockstep command timeout (1 s a step) are well inside it.
+# and its lockstep command timeout (LOCKSTEP_TIMEOUT_S a step) are well inside it.
 STALL_TIMEOUT_S = 60.0
+# arm_sim's lockstep_timeout in our runs: a miss holds the last torque, and the run is then no
+# longer the core backend's; its own default (1 s) was exceeded by the first step's answer on a
+# loaded machine (make test beside two busy loops: arm_sim counted 1 missed command, the trace
+# left the core's by 0.002 N). A dead node ends the run at once (`_check_alive`), a frozen one
+# after STALL_TIMEOUT_S.
+LOCKSTEP_TIMEOUT_S = 20.0
 
 
 class RunStalled(RuntimeError):
@@ -101,6 +107,7 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     sched = {"realtime_priority": priority}
     return {
         "arm_sim": {"dt": run.dt, "duration": run.duration, "mode": run.mode, "wait_for_matches": matches,
+                    "lockstep_timeout": LOCKSTEP_TIMEOUT_S,
                     "initial_positions": initial_positions(scenario), "force_reflex": force_reflex(), "plant": plant,
                     "environment": _section_values(scenario.environment, "environment"),
                     "sensor": _section_values(scenario.sensor, "sensor"), **sched},
