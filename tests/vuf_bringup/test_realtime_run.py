@@ -96,13 +96,15 @@ def test_a_graph_that_stops_making_progress_ends_the_run(tmp_path, ros_domain):
     """A livelocked or frozen node (here arm_sim stopped by SIGSTOP once the orchestrator has
     seen sim time move) must not hang the run: no sim-time progress for stall_timeout_s raises
     and stops every node."""
-    from vuf_bringup.orchestrator import RunStalled
+    from vuf_bringup.orchestrator import LOCKSTEP_TIMEOUT_S, RunStalled
 
     # the orchestrator's own progress report is the event: a tick seen by another participant
     # can come before the orchestrator has discovered arm_sim, and a frozen process never answers
     moving = threading.Event()
     sc = scenarios.load("incline", duration=30.0)
-    graph = GraphRun(sc, tmp_path, domain_id=ros_domain, stall_timeout_s=3.0,
+    # the stall guard must be longer than arm_sim's own wait for a lockstep command: a loaded
+    # machine's first answer can take seconds, which is slowness, not a stall
+    graph = GraphRun(sc, tmp_path, domain_id=ros_domain, stall_timeout_s=LOCKSTEP_TIMEOUT_S + 5.0,
                      progress=lambda t: moving.set() if t > 0.0 else None)
     outcome = {}
 
@@ -118,7 +120,7 @@ def test_a_graph_that_stops_making_progress_ends_the_run(tmp_path, ros_domain):
     while not moving.wait(timeout=0.1):
         assert time.monotonic() < deadline and runner.is_alive(), outcome
     os.kill(graph.processes["arm_sim"].pid, signal.SIGSTOP)
-    runner.join(timeout=60.0)
+    runner.join(timeout=90.0)
     assert not runner.is_alive(), "the run did not end"
     assert isinstance(outcome.get("error"), RunStalled), outcome
     assert "sim time stood at" in str(outcome["error"])
