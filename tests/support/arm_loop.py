@@ -3,16 +3,18 @@ controller tests (the same objects `vuf_bringup.core_backend.run_core` steps, in
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from vuf_arm_sim.simulation import ArmSimulation, SimParams
 from vuf_bringup import scenario as scenarios
-from vuf_bringup.orchestrator import initial_positions
+from vuf_bringup.orchestrator import force_reflex, initial_positions
 from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import ImpedanceStage
 from vuf_description.urdf import urdf_text
+from vuf_msgs_py import messages
 
 SERIES = ("d", "k", "k_a", "u", "delta_x", "delta_d", "f_r", "fault")
 
@@ -23,9 +25,10 @@ def run(name: str, overrides: Sequence[str] = (), strategy: Optional[str] = None
     controller's f_r mid-run as `vuf param set` would."""
     s = scenarios.load(name, list(overrides), strategy=strategy, duration=duration)
     run_params = s.run
+    stage = ImpedanceStage(s.controller, ft_params=s.ft)
     sim = ArmSimulation(s.plant_params(), SimParams(dt=run_params.dt, duration=run_params.duration,
-                                                    initial_positions=tuple(initial_positions(s))))
-    stage = ImpedanceStage(s.controller)
+                                                    initial_positions=tuple(initial_positions(s)),
+                                                    force_reflex=force_reflex(stage.safety_params)))
     inner = InnerLoop.from_urdf(urdf_text(s.plant.arm))
     inner_params = InnerLoopParams(s.reference_params(), s.pid, s.ik)
     inner_state = InnerLoopState()
@@ -33,11 +36,16 @@ def run(name: str, overrides: Sequence[str] = (), strategy: Optional[str] = None
     out = {key: np.zeros(n) for key in ("t", "f", "f_meas") + SERIES}
     i = 0
     while not sim.finished:
-        t = sim.t_ns * 1e-9
+        t = messages.seconds(sim.t_ns)
         if f_r_step is not None and t >= f_r_step[0] and stage.params.f_r != f_r_step[1]:
             stage.params = dataclasses.replace(stage.params, f_r=f_r_step[1])
         w = sim.output.wrench
-        values = stage.step(t, float(w[0]), run_params.dt, w.tolist())
+        # the pose as the controller decodes it from /ee_pose (core_backend.run_core)
+        rotation, x_tool = None, math.nan
+        if s.ft.tool_pose:
+            quaternion = messages.quaternion_from_matrix(sim.output.tool_rotation)
+            rotation, x_tool = messages.matrix_from_quaternion(quaternion), float(sim.output.tool_position[0])
+        values = stage.step(t, float(w[0]), run_params.dt, w.tolist(), rotation, x_tool)
         inner_state, io = inner.step(inner_state, InnerLoopInputs(t, sim.output.q, sim.output.qd, values["delta_x"]),
                                      inner_params, run_params.dt)
         out["t"][i], out["f"][i], out["f_meas"][i] = t, sim.output.f, w[0]

@@ -41,7 +41,7 @@ def test_ur5e_gains_follow_the_rule_on_its_urdf():
     # the file's J are rounded to two significant digits
     np.testing.assert_allclose(kp, J * pid.OMEGA ** 2, rtol=0.05)
     np.testing.assert_allclose(kd, 2 * pid.ZETA * J * pid.OMEGA, rtol=0.05)
-    np.testing.assert_allclose(ki, kp * pid.OMEGA / 8, rtol=1e-12)
+    np.testing.assert_allclose(ki, kp * pid.INTEGRAL_ZERO, rtol=1e-12)
     assert (sc.pid.kp[5], sc.pid.ki[5], sc.pid.kd[5]) == pid.J6_GAINS
     assert sc.pid.effort_limit == tuple(arm("ur5e").effort_limits)
     # why the Table 2 gains are not used: their joint-5 derivative gain on the UR5e wrist is

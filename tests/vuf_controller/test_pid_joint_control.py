@@ -143,8 +143,9 @@ def test_static_deflection_matches_the_series_compliance(plant, q_start):
     deflection = out.tool_position - plant.dynamics.tool_pose(q_start)[0]
     assert np.allclose(deflection, -C[:, 0] * out.f, atol=0.02 * C[0, 0] * out.f)
     assert C[0, 0] < 0.4e-3  # m/N along the pressing axis
-    # with the integral the deflection goes away and the full 5 N builds up
-    _, _, _, out = run_hold(plant, q_start, q_start, pid.PIDParams(), steps=500,
+    # with the integral the deflection goes away and the full 5 N builds up (2 s: its zero is at
+    # OMEGA/16, pid.py)
+    _, _, _, out = run_hold(plant, q_start, q_start, pid.PIDParams(), steps=1000,
                             plant_params=pressing(5.0))
     assert np.linalg.norm(out.tool_position - plant.dynamics.tool_pose(q_start)[0]) < 1e-5
     assert out.f == pytest.approx(5.0, abs=0.01)

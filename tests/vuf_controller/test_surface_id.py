@@ -65,6 +65,28 @@ def test_noisy_contact_is_taken_only_within_its_error():
     assert all(abs(k - k_e) < 3 * REL * k_e for k, _v in valid), [k for k, _v in valid][:5]
 
 
+@pytest.mark.parametrize("wander_N,wander_hz", [(0.01, 0.5), (0.05, 1.0), (0.02, 2.0)])
+def test_a_surface_that_accelerates_under_a_following_tool_keeps_the_touch_stiffness(wander_N, wander_hz):
+    """The paper's sine (A = 10 mm, 0.2 m at 2 cm/s) at 9,587 N/m: the tool brakes into it for
+    40 ms, then follows it with a force that wanders a little. Following, the tool's motion beyond
+    a line is mostly the surface's curvature, outside the fit's model: the last fit taken fell to
+    ~5,100 N/m here (3,562 on the simulated arm, where the damping floor then let the loop ring).
+    The touch's k^ must be the one kept."""
+    k_e, f_r, n = 9587.0, 1.0, 5000
+    t = np.arange(n) * DT
+    x_e = 0.4 + 0.01 * np.sin(2.0 * np.pi * 0.1 * t + 1.0)
+    f = np.where(t < 0.04, f_r * (t / 0.04) ** 2, f_r + wander_N * np.sin(2.0 * np.pi * wander_hz * t))
+    x = x_e + f / k_e
+    prev, out, taken = np.zeros(sid.NI), np.zeros(sid.NI), []
+    for fi, xi in zip(f, x):
+        k, _v, ok = sid.identify_step(prev, out, fi, xi, True, TAU, REL, RES, DT)
+        prev, out = out, prev
+        if ok:
+            taken.append(k)
+    assert len(taken) > n // 2
+    assert min(taken) > 0.95 * k_e and max(taken) < 1.05 * k_e, (min(taken), max(taken))
+
+
 def test_leaving_contact_or_losing_the_position_restarts():
     prev, out = np.zeros(sid.NI), np.zeros(sid.NI)
     for i, x in enumerate(decelerating(0.4001, 0.002, -0.5, 40)):

@@ -10,17 +10,27 @@ growing while the output is saturated in the direction of the error (conditional
 and ki*integral is clamped to ±integral_limit.
 
 Default gains (decentralised), joints 1-5: kp = J*OMEGA², kd = 2*ZETA*J*OMEGA, ki =
-kp*OMEGA/8, with J a nominal joint inertia: the geometric mean of the largest diagonal
-M_ii(q) and the largest effective inertia 1/(M(q)^-1)_ii over the task path
+kp*INTEGRAL_ZERO (OMEGA/16, below), with J a nominal joint inertia: the geometric mean of
+the largest diagonal M_ii(q) and the largest effective inertia 1/(M(q)^-1)_ii over the task path
 (ArmDynamics.mass_matrix; the two differ by up to 3x because of the j1-j4 and j2-j3-j5
 coupling, and diagonal-only inertias with OMEGA = 80 make the sampled loop unstable). Joint 6
 is friction-dominated: its smooth Coulomb friction acts at rest as a damper of fc/v_s =
 2 N*m*s/rad on 0.0011 kg*m^2, so the inertia rule (kp = 4) would leave a slow, poorly damped
 friction-integral mode (1.7 s period); J6_GAINS are placed on the loop (kd + b) s^2 + kp s +
 ki instead (zeta ~ 0.9 at rest). Linearised MIMO plant, zero-order hold at dt = 2 ms: gain
-margin 2.2 (all gains scaled together) at every task-path pose. On the simulated plant the
-static tool compliance of the proportional action along x is <= 0.33 mm/N over the task path
-(`static_compliance`); the integral removes it in ~0.3 s.
+margin 2.2 (all gains scaled together; measured with ki = kp*OMEGA/8, a slower integral lags
+less) at every task-path pose. On the simulated plant the static tool compliance of the
+proportional action along x is <= 0.33 mm/N over the task path (`static_compliance`); the
+integral takes it to 10 % in 0.65 s (0.33 s at OMEGA/8).
+
+Why the integral's zero sits at OMEGA/16 = 3.75 rad/s: in contact the integral unwinds the
+arm's deflection under the contact force and pushes the tool into the surface (a spring-back
+worth up to k_e * 0.33 mm/N * f, 3.2 f at 9,587 N/m) that the force loop must take back. A stiff
+surface that comes toward the tool (sine, 9,587 N/m, f_r = 1 N) peaks after the touch at
+1.24 N with ki = kp*OMEGA/8, 1.10 N at kp*OMEGA/13, 1.05 N at kp*OMEGA/16 and the same at
+OMEGA/32, OMEGA/80 and with no integral: the knee is here. The price: the deflection goes more
+slowly, so on stiff surfaces at high force the command lags a little longer (robustness map,
+docs/robustness.md: rms at 9,587 N/m and 20 N +9 %).
 
 Non-finite inputs never reach the torque: a bad q or qd holds the last torque, a bad q_des or
 qd_des holds the last good target with qd_des = 0 (hold with damping), a bad G holds the last
@@ -43,6 +53,7 @@ N_JOINTS = 6
 OMEGA = 60.0  # rad/s, nominal closed-loop bandwidth of every joint
 ZETA = 0.7  # nominal damping ratio
 NOMINAL_INERTIA = (0.56, 0.85, 1.0, 0.12, 0.16, 0.0011)  # kg*m^2, see the module docstring
+INTEGRAL_ZERO = OMEGA / 16.0  # rad/s, ki = kp * INTEGRAL_ZERO (joints 1-5, see the module docstring)
 J6_GAINS = (40.0, 200.0, 0.2)  # kp, ki, kd of joint 6 (friction-dominated, see above)
 # Default torque limits: the Table 2 arm's URDF effort limits (vuf_description.kong_huang); the
 # inner loop never exceeds the limits of the URDF it runs (InnerLoop._pid_params), any arm.
@@ -58,7 +69,7 @@ def _meta(lo: float, hi: float, unit: str, description: str) -> dict:
 def _gains() -> Tuple[Vector, Vector, Vector]:
     kp = tuple(round(j * OMEGA * OMEGA, 6) for j in NOMINAL_INERTIA)
     kd = tuple(round(2.0 * ZETA * j * OMEGA, 6) for j in NOMINAL_INERTIA)
-    ki = tuple(round(p * OMEGA / 8.0, 6) for p in kp)
+    ki = tuple(round(p * INTEGRAL_ZERO, 6) for p in kp)
     kp6, ki6, kd6 = J6_GAINS
     return kp[:5] + (kp6,), ki[:5] + (ki6,), kd[:5] + (kd6,)
 

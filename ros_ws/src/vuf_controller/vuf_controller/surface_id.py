@@ -19,10 +19,17 @@ k_e and v_e separate only when the tool's own rate has changed inside the window
 line in s and only k_e (x' - v_e) is seen: the ambiguity that makes a surface coming toward the
 tool look stiffer than it is). The fit's k^ is taken only when its standard error,
 sigma sqrt((M^-1)_00) with sigma^2 the residual variance (no less than `resolution`^2), is below
-`rel_err` of k^ and k^ > 0; the last k^ taken is held while contact lasts, so the excitation the
-touch gives is kept when the tool settles. Given that k^, v_e comes from the two-parameter fit
-of (b, c) on the same sums: the slope of the surface position x - f / k^ over the window, exact
-for a surface at a constant rate (no lag on an incline). Out of contact everything restarts.
+`rel_err` of k^ and k^ > 0; while contact lasts the largest k^ taken is held, so the excitation
+the touch gives is kept when the tool settles. Why the largest, not the last: the standard error
+sees the sensor's noise, not the model's error, and a surface that accelerates is outside the
+model. Once the tool follows it, the tool's motion beyond a line in s is the surface's curvature
+(1.4 um over the window on the sine at 9,587 N/m), and a fit taken then is biased low: 3,562 N/m
+held for 14 s there, against 9,450-9,610 at the touch; the damping floor 0.06 k^ fell to
+214 N*s/m, a third of what the arm needs, and the force loop rang at 12 Hz (up to 0.33 N above a
+1 N f_r). A k^ too high only over-damps: the safe side of a floor. Given that k^, v_e comes from
+the two-parameter fit of (b, c) on the same sums: the slope of the surface position x - f / k^
+over the window, exact for a surface at a constant rate (no lag on an incline). Out of contact
+everything restarts.
 
 The controller (`controller_kernel`) takes the fit's k^ for its damping floors and moves v_e to
 the fitted rate over bandwidth_tau: on a perfect arm the fitted rate can be taken at once (no
@@ -78,7 +85,7 @@ def identify_step(prev, out, f, x, contact, tau, rel_err, resolution, dt):
     out[I_F1] += f
     out[I_FF] += f * f
     k_fit = _fit_stiffness(out, rel_err, resolution)
-    if k_fit > 0.0:
+    if k_fit > out[I_K]:
         out[I_K] = k_fit
     k = out[I_K]
     c11 = out[I_11] * out[I_SS] - out[I_1S] * out[I_1S]
