@@ -35,6 +35,7 @@ from .bag.writer_process import BagWriterProcess
 from .orchestrator import force_reflex, initial_positions
 from .scenario import Scenario
 from .step_batch import StepBatch
+from .stop_signals import deferred_stop_signals
 
 DIAGNOSTICS_EVERY_S = 1.0
 
@@ -50,60 +51,64 @@ class CoreRunResult:
 def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None) -> CoreRunResult:
     start = time.monotonic()  # the wall time counts the set-up (tables, kernels, writer) too
     run = scenario.run
-    stage = ImpedanceStage(scenario.controller, ft_params=scenario.ft)
-    sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
-                                                           initial_positions=tuple(initial_positions(scenario)),
-                                                           force_reflex=force_reflex(stage.safety_params)))
-    urdf = urdf_text(scenario.plant.arm)  # what arm_sim publishes and ik_pid builds its model from
-    inner = InnerLoop.from_urdf(urdf)
-    inner_params = InnerLoopParams(scenario.reference_params(), scenario.pid, scenario.ik)
-    inner_state = InnerLoopState()
-    bag_dir = Path(out_dir) / "bag"
-    writer = BagWriterProcess(bag_dir)
-    write = _writer(writer)
-    write(topics.ROBOT_DESCRIPTION, String(data=urdf), 0)
-    steps = StepBatch(writer, _slots(len(sim.output.q)))
-    state_values = operator.itemgetter(*state_layout.IMPEDANCE_STATE_LABELS)
-    diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
-    last_report = 0.0
-    try:
-        while not sim.finished:
-            t_ns, out = sim.t_ns, sim.output
-            # arm_sim: the state of step k
-            w = tuple(out.wrench.tolist())
-            p = out.tool_position.tolist()
-            quaternion = quaternion_from_matrix(out.tool_rotation)
-            q, qd = tuple(out.q.tolist()), tuple(out.qd.tolist())
-            if sim.k % diag_every == 0:
-                steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), t_ns, before=topics.OFFSET)
-            # impedance_controller: the numbers the node decodes from the wrench (and pose) → offset and state
-            rotation = messages.matrix_from_quaternion(quaternion) if scenario.ft.tool_pose else None
-            values = stage.step(messages.seconds(t_ns), w[0], run.dt, w, rotation, p[0] if scenario.ft.tool_pose else math.nan)
-            delta_x = values["delta_x"]
-            # ik_pid: joint state + offset → torque
-            inputs = InnerLoopInputs(messages.seconds(t_ns), q, qd, delta_x)
-            inner_state, io = inner.step(inner_state, inputs, inner_params, run.dt)
-            tau = np.array(io.tau, dtype=np.float64)  # as arm_sim decodes the command: float64, its own copy
-            # the step's messages, in the order of _slots
-            steps_values = (*w, *p, *quaternion, *q, *qd, *out.tau.tolist(), out.x_e, p[1], p[2],
-                            *out.wrench_true.tolist(), delta_x, 0.0, 0.0, *state_values(values),
-                            *tau.tolist(), *io.p_ref.tolist(), *quaternion_from_matrix(io.R_ref))
-            # arm_sim: integrate with the command, as received
-            stops = sim.stop.count
-            sim.advance(tau)
-            if sim.stop.count != stops:  # reported at once, as the node does
-                steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), sim.t_ns)
-            steps.step(t_ns, steps_values)
-            if progress and time.monotonic() - last_report > 0.2:
-                progress(messages.seconds(sim.t_ns))
-                last_report = time.monotonic()
-        steps.flush()
-        write(topics.DIAGNOSTICS, _diagnostics(sim), sim.t_ns)
-    finally:
+    # Ctrl-C or SIGTERM between steps (and after the set-up), never inside rclpy's C++ or a
+    # kernel's load (stop_signals)
+    with deferred_stop_signals() as stop:
+        stage = ImpedanceStage(scenario.controller, ft_params=scenario.ft)
+        sim = ArmSimulation(scenario.plant_params(), SimParams(dt=run.dt, duration=run.duration,
+                                                               initial_positions=tuple(initial_positions(scenario)),
+                                                               force_reflex=force_reflex(stage.safety_params)))
+        urdf = urdf_text(scenario.plant.arm)  # what arm_sim publishes and ik_pid builds its model from
+        inner = InnerLoop.from_urdf(urdf)
+        inner_params = InnerLoopParams(scenario.reference_params(), scenario.pid, scenario.ik)
+        inner_state = InnerLoopState()
+        bag_dir = Path(out_dir) / "bag"
+        writer = BagWriterProcess(bag_dir)
+        write = _writer(writer)
+        write(topics.ROBOT_DESCRIPTION, String(data=urdf), 0)
+        steps = StepBatch(writer, _slots(len(sim.output.q)))
+        state_values = operator.itemgetter(*state_layout.IMPEDANCE_STATE_LABELS)
+        diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
+        last_report = 0.0
         try:
-            steps.flush()  # the steps completed before an error or Ctrl-C
+            while not sim.finished:
+                t_ns, out = sim.t_ns, sim.output
+                # arm_sim: the state of step k
+                w = tuple(out.wrench.tolist())
+                p = out.tool_position.tolist()
+                quaternion = quaternion_from_matrix(out.tool_rotation)
+                q, qd = tuple(out.q.tolist()), tuple(out.qd.tolist())
+                if sim.k % diag_every == 0:
+                    steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), t_ns, before=topics.OFFSET)
+                # impedance_controller: the numbers the node decodes from the wrench (and pose) → offset and state
+                rotation = messages.matrix_from_quaternion(quaternion) if scenario.ft.tool_pose else None
+                values = stage.step(messages.seconds(t_ns), w[0], run.dt, w, rotation, p[0] if scenario.ft.tool_pose else math.nan)
+                delta_x = values["delta_x"]
+                # ik_pid: joint state + offset → torque
+                inputs = InnerLoopInputs(messages.seconds(t_ns), q, qd, delta_x)
+                inner_state, io = inner.step(inner_state, inputs, inner_params, run.dt)
+                tau = np.array(io.tau, dtype=np.float64)  # as arm_sim decodes the command: float64, its own copy
+                # the step's messages, in the order of _slots
+                steps_values = (*w, *p, *quaternion, *q, *qd, *out.tau.tolist(), out.x_e, p[1], p[2],
+                                *out.wrench_true.tolist(), delta_x, 0.0, 0.0, *state_values(values),
+                                *tau.tolist(), *io.p_ref.tolist(), *quaternion_from_matrix(io.R_ref))
+                # arm_sim: integrate with the command, as received
+                stops = sim.stop.count
+                sim.advance(tau)
+                if sim.stop.count != stops:  # reported at once, as the node does
+                    steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), sim.t_ns)
+                steps.step(t_ns, steps_values)
+                if progress and time.monotonic() - last_report > 0.2:
+                    progress(messages.seconds(sim.t_ns))
+                    last_report = time.monotonic()
+                stop.check()
+            steps.flush()
+            write(topics.DIAGNOSTICS, _diagnostics(sim), sim.t_ns)
         finally:
-            writer.close()
+            try:
+                steps.flush()  # the steps completed before an error or Ctrl-C
+            finally:
+                writer.close()
     if progress:
         progress(run.duration)
     return CoreRunResult(bag_dir, time.monotonic() - start, sim.k, writer.counts)

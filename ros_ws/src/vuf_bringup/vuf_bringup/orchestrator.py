@@ -36,6 +36,7 @@ from vuf_controller.reference import reference_pose
 from . import domain as domains
 from .process import NodeProcess, executable_command, isolated_env, joined_env, stop_many, wait_for_nodes
 from .scenario import Scenario, _section_values
+from .stop_signals import StopSignals, deferred_stop_signals
 
 ARM_SIM_STEPPED = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
                    topics.CONTACT_WRENCH)  # once per step in either mode
@@ -356,42 +357,25 @@ class _InterruptibleExecutor:
     """The run loop's executor: a stop signal noted by the handler is raised as
     KeyboardInterrupt here, after spin_once has returned, in our own Python code."""
 
-    def __init__(self, executor) -> None:
-        self.executor = executor
-        self.signum: Optional[int] = None
+    def __init__(self, executor, noted: StopSignals) -> None:
+        self.executor, self.noted = executor, noted
 
     def spin_once(self, timeout_sec: float) -> None:
         self.executor.spin_once(timeout_sec=timeout_sec)
         self.check()
 
     def check(self) -> None:
-        if self.signum is not None:
-            raise KeyboardInterrupt
+        self.noted.check()
 
 
 @contextlib.contextmanager
 def _signals_as_interrupt(executor):
-    """SIGINT and SIGTERM end the run loop with KeyboardInterrupt. Python's own handlers replace
-    rclpy's, which would shut the probe's context down first: a call on it could then fail with
-    an RCLError instead (exit code 1, not 130) and skip the orderly stop. The handler only notes
-    the signal: raised in the handler, the interrupt could land inside rclpy's C++ (converting
-    a callback's message), where pybind11 turns it into a RuntimeError (exit 1 again).
+    """SIGINT and SIGTERM end the run loop with KeyboardInterrupt (`stop_signals`). Python's own
+    handlers replace rclpy's, which would shut the probe's context down first: a call on it
+    could then fail with an RCLError instead (exit code 1, not 130) and skip the orderly stop.
     Yields the executor the loop must spin. Main thread only."""
-    checked = _InterruptibleExecutor(executor)
-    if threading.current_thread() is not threading.main_thread():
-        yield checked
-        return
-
-    def interrupt(signum, _frame):
-        checked.signum = signum
-
-    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield checked
-        checked.check()  # a signal after the loop's last spin is not lost
-    finally:  # None: the previous handler was not set from Python (rclpy's own)
-        signal.signal(signal.SIGTERM, previous[signal.SIGTERM] or signal.SIG_DFL)
-        signal.signal(signal.SIGINT, previous[signal.SIGINT] or signal.default_int_handler)
+    with deferred_stop_signals() as noted:
+        yield _InterruptibleExecutor(executor, noted)
 
 
 @contextlib.contextmanager
