@@ -3,13 +3,13 @@ controller tests (the same objects `vuf_bringup.core_backend.run_core` steps, in
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
 from vuf_arm_sim.simulation import ArmSimulation, SimParams
 from vuf_bringup import scenario as scenarios
+from vuf_bringup.core_backend import controller_pose
 from vuf_bringup.orchestrator import force_reflex, initial_positions
 from vuf_controller.inner_loop import InnerLoop, InnerLoopInputs, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import ImpedanceStage
@@ -40,11 +40,8 @@ def run(name: str, overrides: Sequence[str] = (), strategy: Optional[str] = None
         if f_r_step is not None and t >= f_r_step[0] and stage.params.f_r != f_r_step[1]:
             stage.params = dataclasses.replace(stage.params, f_r=f_r_step[1])
         w = sim.output.wrench
-        # the pose as the controller decodes it from /ee_pose (core_backend.run_core)
-        rotation, x_tool = None, math.nan
-        if s.ft.tool_pose:
-            quaternion = messages.quaternion_from_matrix(sim.output.tool_rotation)
-            rotation, x_tool = messages.matrix_from_quaternion(quaternion), float(sim.output.tool_position[0])
+        rotation, x_tool = controller_pose(messages.quaternion_from_matrix(sim.output.tool_rotation),
+                                           sim.output.tool_position, s.ft.tool_pose)
         values = stage.step(t, float(w[0]), run_params.dt, w.tolist(), rotation, x_tool)
         inner_state, io = inner.step(inner_state, InnerLoopInputs(t, sim.output.q, sim.output.qd, values["delta_x"]),
                                      inner_params, run_params.dt)

@@ -35,9 +35,9 @@ def test_stiff_surfaces_keep_contact_and_track(name, k_e):
 def test_sine_tracks_at_both_ends_of_the_range(k_e, f_r):
     """The 10,000 N/m sine at 1 N lost contact for 554 samples with 15 N peaks while the surface
     -rate estimate lagged the surface and k ran to k_max (the map of issue 13); the 100 N/m sine
-    at 20 N settled too slowly (rms 0.18 N). The 10,000 N/m sine at 1 N then overshot by ~24 %:
-    the joint integral's spring-back after the touch (pid.py) and a biased surface fit that let
-    the damping floor fall (surface_id). DESIGN §10: no loss of contact, rms <= 0.1 N after
+    at 20 N settled too slowly (rms 0.18 N). At 1 N the stiff sine then overshot (24 % at
+    9,587 N/m in the map): the joint integral's spring-back after the touch (pid.py) and a biased
+    surface fit that let the damping floor fall (surface_id). DESIGN §10: no loss of contact, rms <= 0.1 N after
     contact + 2 s, overshoot <= 10 % of f_r."""
     trace = run("sine", [f"environment.k_e={k_e}", f"task.f_r={f_r}"], strategy="vuf_mraic", duration=25.0)
     c = after_first_contact(trace)

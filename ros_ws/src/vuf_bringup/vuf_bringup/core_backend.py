@@ -81,8 +81,8 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
                 if sim.k % diag_every == 0:
                     steps.insert(topics.DIAGNOSTICS, serialize_message(_diagnostics(sim)), t_ns, before=topics.OFFSET)
                 # impedance_controller: the numbers the node decodes from the wrench (and pose) → offset and state
-                rotation = messages.matrix_from_quaternion(quaternion) if scenario.ft.tool_pose else None
-                values = stage.step(messages.seconds(t_ns), w[0], run.dt, w, rotation, p[0] if scenario.ft.tool_pose else math.nan)
+                rotation, x_tool = controller_pose(quaternion, p, scenario.ft.tool_pose)
+                values = stage.step(messages.seconds(t_ns), w[0], run.dt, w, rotation, x_tool)
                 delta_x = values["delta_x"]
                 # ik_pid: joint state + offset → torque
                 inputs = InnerLoopInputs(messages.seconds(t_ns), q, qd, delta_x)
@@ -112,6 +112,14 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
     if progress:
         progress(run.duration)
     return CoreRunResult(bag_dir, time.monotonic() - start, sim.k, writer.counts)
+
+
+def controller_pose(quaternion, position, tool_pose: bool):
+    """(R, x) as impedance_controller decodes /ee_pose: R from the message's quaternion, x the
+    position's x; (None, NaN) with ft.tool_pose off."""
+    if not tool_pose:
+        return None, math.nan
+    return messages.matrix_from_quaternion(quaternion), float(position[0])
 
 
 def _slots(joints: int):
