@@ -26,7 +26,8 @@ from pathlib import Path
 from vuf_bringup import scenario as scenarios
 from vuf_description.arms import DEFAULT_ARM
 from vuf_bringup.analysis.metrics import peak_metrics
-from vuf_bringup.bag.reader import BagReader, load_series
+from vuf_bringup.bag.reader import BagReader
+from vuf_bringup.bag.series import load_series
 from vuf_bringup.orchestrator import GraphRun, lock_domain
 from vuf_msgs_py import topics
 

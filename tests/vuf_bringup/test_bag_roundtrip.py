@@ -15,7 +15,7 @@ from mcap.stream_reader import breakup_chunk
 from rclpy.serialization import serialize_message
 
 from vuf_bringup.bag import BagReader, BagWriter, WriterOptions, bag_info, format_bag_info, read_messages
-from vuf_bringup.bag.reader import load_series
+from vuf_bringup.bag.series import load_series
 from vuf_msgs_py import state_layout
 from vuf_msgs_py.topics import TOPICS, message_class
 
@@ -368,3 +368,25 @@ def test_state_time_from_its_t_label_else_its_stamp(tmp_path):
     s = load_series(tmp_path / "unlabelled")
     np.testing.assert_array_equal(s["state_t"], [3 * DT_NS * 1e-9])
     np.testing.assert_array_equal(s["d"], [40.0])
+
+
+def test_state_labels_that_change_within_a_bag_are_nan_where_absent(tmp_path):
+    """A label first seen at sample 2 reads NaN before it, one gone at sample 3 NaN after."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    def state(labels, values):
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=",".join(labels), size=len(values), stride=len(values))]
+        msg.data = list(values)
+        return serialize_message(msg)
+
+    samples = [(("t", "d"), (0.0, 1.0)), (("t", "d"), (0.1, 2.0)), (("t", "d", "k"), (0.2, 3.0, 30.0)),
+               (("t", "k"), (0.3, 40.0))]
+    with BagWriter(tmp_path / "changing") as writer:
+        writer.add_topic("/impedance/state", "std_msgs/msg/Float64MultiArray")
+        for i, (labels, values) in enumerate(samples):
+            writer.write("/impedance/state", state(labels, values), T0_NS + i)
+    s = load_series(tmp_path / "changing")
+    np.testing.assert_array_equal(s["state_t"], [0.0, 0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(s["d"], [1.0, 2.0, 3.0, np.nan])
+    np.testing.assert_array_equal(s["k"], [np.nan, np.nan, 30.0, 40.0])

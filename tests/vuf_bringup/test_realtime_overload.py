@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from vuf_bringup.bag.reader import BagReader, load_series
+from vuf_bringup.bag.reader import BagReader
+from vuf_bringup.bag.series import load_series
 from vuf_controller.safety import SafetyParams
 
 VUF = str(Path(sys.executable).with_name("vuf"))

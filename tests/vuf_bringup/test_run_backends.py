@@ -14,7 +14,8 @@ import yaml
 from rosbags.highlevel import AnyReader
 
 from vuf_bringup import scenario as scenarios
-from vuf_bringup.bag.reader import BagReader, load_series
+from vuf_bringup.bag.reader import BagReader
+from vuf_bringup.bag.series import load_series
 from vuf_bringup.core_backend import run_core
 from vuf_bringup.orchestrator import STEPPED_TOPICS, GraphRun
 from vuf_bringup.runner import run_scenario

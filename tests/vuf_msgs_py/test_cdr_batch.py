@@ -109,3 +109,60 @@ def test_bad_batches_are_refused():
         enc.encode(np.zeros((1, 6)), np.array([2**31 * 10**9], np.int64))
     with pytest.raises(struct.error):
         cdr.wrench_stamped(2**31 * 10**9, (0.0,) * 3)
+
+
+def _bits(values) -> list:
+    return np.asarray(values, np.float64).reshape(-1).view(np.uint64).tolist()
+
+
+READERS = {"wrench": lambda raw: cdr.read_wrench_stamped(raw), "pose": lambda raw: cdr.read_pose_stamped(raw),
+           "point": lambda raw: cdr.read_stamped(raw, "geometry_msgs/msg/PointStamped", 3)}
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from(sorted(READERS)), text, st.integers(0, 6), st.data())
+def test_decode_reads_what_the_per_message_reader_reads(kind, frame_id, n, data):
+    """decode of n per-message encodings: the stamps and every float64 bit of `cdr`'s reader."""
+    make, one = CASES[kind]
+    enc = make(frame_id)
+    values, t_ns = _batch(n, enc.width, lambda: data.draw(any_double), lambda: data.draw(stamps))
+    raw = [one(int(t), v.tolist(), frame_id) for t, v in zip(t_ns, values)]
+    t_back, v_back = enc.decode(b"".join(raw))
+    expected = [READERS[kind](r) for r in raw]
+    assert t_back.tolist() == [e.t_ns for e in expected]
+    assert _bits(v_back) == _bits([e.values for e in expected]) if n else v_back.shape == (0, enc.width)
+
+
+@settings(max_examples=100, deadline=None)
+@given(text, st.lists(text, max_size=7), st.tuples(*[st.integers(0, 7)] * 3), st.integers(1, 5), st.data())
+def test_joint_state_decode_reads_what_the_per_message_reader_reads(frame_id, names, counts, n, data):
+    enc = cdr_batch.joint_state(names, counts, frame_id)
+    values, t_ns = _batch(n, enc.width, lambda: data.draw(any_double), lambda: data.draw(stamps))
+    a, b = counts[0], counts[0] + counts[1]
+    raw = [cdr.joint_state(int(t), names, v[:a], v[a:b], v[b:], frame_id) for t, v in zip(t_ns, values)]
+    t_back, v_back = enc.decode(b"".join(raw))
+    samples = [cdr.read_joint_state(r) for r in raw]
+    assert t_back.tolist() == [s.t_ns for s in samples]
+    assert _bits(v_back) == _bits([s.position + s.velocity + s.effort for s in samples])
+
+
+def test_decode_refuses_messages_of_another_layout():
+    enc = cdr_batch.wrench_stamped("base_link")
+    good = cdr.wrench_stamped(5, (1.0, 2.0, 3.0), (4.0, 5.0, 6.0), "base_link")
+    assert enc.decode(good)[0].tolist() == [5]
+    other_frame = cdr.wrench_stamped(5, (1.0, 2.0, 3.0), (4.0, 5.0, 6.0), "tool0____")  # same length
+    assert len(other_frame) == len(good)
+    with pytest.raises(ValueError, match="constant part"):
+        enc.decode(good + other_frame)
+    big_endian = bytearray(good)
+    big_endian[1] = 0
+    with pytest.raises(ValueError, match="constant part"):
+        enc.decode(bytes(big_endian))
+    with pytest.raises(ValueError, match="not messages of"):
+        enc.decode(good[:-1])
+    dims = state_layout.dimensions()
+    state = cdr_batch.float64_multi_array(dims, len(dims))
+    other = list(dims)
+    other[1] = (other[1][0], 2, 1)  # a dimension's size changed: not this layout
+    with pytest.raises(ValueError, match="constant part"):
+        state.decode(cdr.float64_multi_array(tuple(other), [0.0] * len(dims)))

@@ -18,7 +18,8 @@ import yaml
 from .analysis.figures import run_figures
 from .analysis.guard_metrics import guard_metrics
 from .analysis.metrics import health_metrics, peak_metrics, run_force_metrics
-from .bag.reader import BagReader, load_series
+from .bag.reader import BagReader
+from .bag.series import load_series
 from .domain import Domain
 from .scenario import Scenario
 

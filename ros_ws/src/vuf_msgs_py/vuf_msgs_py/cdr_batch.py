@@ -51,6 +51,10 @@ class BatchEncoder:
         self._dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets,
                                 "itemsize": self.length})
         self._template = np.frombuffer(template, np.uint8)
+        self._constant = np.ones(self.length, bool)  # the bytes no stamp or float64 field covers
+        for name in names:
+            start = self._dtype.fields[name][1]
+            self._constant[start:start + self._dtype.fields[name][0].itemsize] = False
 
     def encode(self, values: np.ndarray, t_ns: Optional[np.ndarray] = None) -> bytes:
         values = np.asarray(values)
@@ -73,6 +77,23 @@ class BatchEncoder:
         for name, columns in self._columns:
             rec[name] = values[:, columns]
         return raw.tobytes()
+
+    def decode(self, data: bytes) -> Tuple[Optional[np.ndarray], np.ndarray]:
+        """Inverse of `encode`: (stamps in ns or None, values (n, width)) of `length`-byte messages
+        back to back. ValueError unless every message is this layout's: the same length and, outside
+        the stamp and the float64 fields, the template's bytes (frame_id, names, lengths, padding)."""
+        if len(data) % self.length:
+            raise ValueError(f"{self.type_name}: {len(data)} bytes are not messages of {self.length} bytes")
+        raw = np.frombuffer(data, np.uint8).reshape(-1, self.length)
+        if not (raw[:, self._constant] == self._template[self._constant]).all():
+            raise ValueError(f"{self.type_name}: a message's constant part differs from the layout's")
+        rec = raw.view(self._dtype).reshape(len(raw))
+        values = np.empty((len(raw), self.width))
+        for name, columns in self._columns:
+            values[:, columns] = rec[name]
+        if not self.stamped:
+            return None, values
+        return rec["sec"].astype(np.int64) * cdr.NS_PER_S + rec["nsec"], values
 
     def split(self, data: bytes) -> List[bytes]:
         """The messages of an `encode` result."""
