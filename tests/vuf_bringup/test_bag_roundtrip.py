@@ -390,3 +390,22 @@ def test_state_labels_that_change_within_a_bag_are_nan_where_absent(tmp_path):
     np.testing.assert_array_equal(s["state_t"], [0.0, 0.1, 0.2, 0.3])
     np.testing.assert_array_equal(s["d"], [1.0, 2.0, 3.0, np.nan])
     np.testing.assert_array_equal(s["k"], [np.nan, np.nan, 30.0, 40.0])
+
+
+def test_load_series_batched_is_the_message_by_message_read(written, monkeypatch):
+    """rclpy's bytes of every series topic: one numpy pass per topic gives the per-message
+    readers' arrays, bit for bit (and the batch path is the one taken)."""
+    from vuf_bringup.bag import series as series_module
+
+    path, _, _ = written
+    batched = []
+    real = series_module._batched
+    monkeypatch.setattr(series_module, "_batched", lambda raws: batched.append(real(raws)) or batched[-1])
+    fast = load_series(path)
+    assert len(batched) == 9 and all(b is not None for b in batched)
+    monkeypatch.setattr(series_module, "_batched", lambda raws: None)
+    slow = load_series(path)
+    assert fast.keys() == slow.keys()
+    for key in fast:
+        assert fast[key].dtype == slow[key].dtype and fast[key].shape == slow[key].shape, key
+        assert fast[key].tobytes() == slow[key].tobytes(), key

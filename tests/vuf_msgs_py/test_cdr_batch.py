@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -166,3 +166,32 @@ def test_decode_refuses_messages_of_another_layout():
     other[1] = (other[1][0], 2, 1)  # a dimension's size changed: not this layout
     with pytest.raises(ValueError, match="constant part"):
         state.decode(cdr.float64_multi_array(tuple(other), [0.0] * len(dims)))
+
+
+def test_decode_reads_rclpys_bytes_whatever_its_alignment_gaps_hold():
+    """rclpy's serializer leaves the alignment gaps as it found them in memory: decode skips
+    them (and the encapsulation options) and still refuses any other byte that differs."""
+    rng = np.random.default_rng(11)
+    names = ("shoulder_pan", "elbow", "wrist_1x")  # inner gaps between the names
+    raws, expected = [], []
+    for i in range(6):
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = i, 7 * i
+        msg.header.frame_id = "base"
+        msg.name = list(names)
+        msg.position, msg.velocity, msg.effort = (rng.normal(size=k).tolist() for k in (3, 3, 2))
+        raws.append(bytearray(serialize_message(msg)))
+        expected.append(cdr.read_joint_state(bytes(raws[-1])))
+    enc = cdr_batch.joint_state(names, (3, 3, 2), "base")
+    gaps = cdr._joint_state_layout("base", names, (3, 3, 2))[3].pads
+    assert gaps, "this layout has alignment gaps"
+    for raw in raws:  # whatever the gaps hold
+        for start, length in gaps:
+            raw[start:start + length] = rng.integers(0, 256, length, dtype=np.uint8).tobytes()
+    t_ns, values = enc.decode(b"".join(bytes(r) for r in raws))
+    assert t_ns.tolist() == [s.t_ns for s in expected]
+    assert _bits(values) == _bits([s.position + s.velocity + s.effort for s in expected])
+    bad = bytearray(raws[0])
+    bad[enc.length - 8 * 2 - 8] ^= 1  # the effort count, not a gap
+    with pytest.raises(ValueError, match="constant part"):
+        enc.decode(bytes(bad))

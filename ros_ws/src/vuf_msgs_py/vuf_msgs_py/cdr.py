@@ -40,11 +40,13 @@ class Layout:
         self.parts: List[str] = [endian + ("4s" if offset == 0 else "")]
         self.offset = offset  # counted from the end of the encapsulation header
         self.fields: List[Field] = []  # the primitives, where they are in the message (batch encoding)
+        self.pads: List[Tuple[int, int]] = []  # (offset in the message, length) of each alignment gap
 
     def align(self, size: int) -> None:
         pad = (-self.offset) % size
         if pad:
             self.parts.append(f"{pad}x")
+            self.pads.append((4 + self.offset, pad))
             self.offset += pad
 
     def primitive(self, code: str, size: int, count: int = 1) -> None:
@@ -70,6 +72,8 @@ class Layout:
         out = bytearray(struct.pack("<I", len(names)))
         for name in names:
             pad = (-(start + len(out))) % 4
+            if pad:
+                self.pads.append((4 + start + len(out), pad))
             out += b"\0" * pad + _string_bytes(name)
         return self.constant(bytes(out))
 
@@ -114,7 +118,7 @@ def _stamped(frame_id: str, doubles: int) -> Tuple[struct.Struct, bytes, List[Fi
         layout = Layout()
         frame = layout.header(frame_id)
         layout.primitive("d", 8, doubles)
-        _STAMPED[key] = (layout.compile(), frame, layout.fields)
+        _STAMPED[key] = (layout.compile(), frame, layout)
     return _STAMPED[key]
 
 
@@ -168,7 +172,7 @@ def _joint_state_layout(frame_id: str, names: Tuple[str, ...], counts: Tuple[int
         block = layout.string_sequence(names)
         for count in counts:
             layout.float64_sequence(count)
-        _JOINT_STATE[key] = (layout.compile(), frame, block, layout.fields)
+        _JOINT_STATE[key] = (layout.compile(), frame, block, layout)
     return _JOINT_STATE[key]
 
 
@@ -209,7 +213,7 @@ def _multi_array_layout(dims, n: int) -> Tuple[struct.Struct, tuple, List[Field]
             layout.primitive("I", 4, 2)
         layout.primitive("I", 4)  # data_offset
         layout.float64_sequence(n)
-        _MULTI_ARRAY[key] = (layout.compile(), tuple(head), layout.fields)
+        _MULTI_ARRAY[key] = (layout.compile(), tuple(head), layout)
     return _MULTI_ARRAY[key]
 
 

@@ -29,8 +29,9 @@ class BatchEncoder:
     WrenchStamped: fx fy fz tx ty tz); `t_ns` the n header stamps (None for a type without one).
     """
 
-    def __init__(self, type_name: str, template: bytes, fields: Sequence[cdr.Field], stamped: bool) -> None:
+    def __init__(self, type_name: str, template: bytes, layout: cdr.Layout, stamped: bool) -> None:
         self.type_name, self.length, self.stamped = type_name, len(template), stamped
+        fields = layout.fields
         names, formats, offsets = [], [], []
         if stamped:
             if tuple(fields[:2]) != (cdr.Field(4, "i", 1), cdr.Field(8, "I", 1)):
@@ -51,10 +52,15 @@ class BatchEncoder:
         self._dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets,
                                 "itemsize": self.length})
         self._template = np.frombuffer(template, np.uint8)
-        self._constant = np.ones(self.length, bool)  # the bytes no stamp or float64 field covers
+        # what decode checks: the bytes no stamp or float64 field covers, less the encapsulation
+        # options and the alignment gaps (rclpy's serializer leaves whatever was in memory there)
+        self._constant = np.ones(self.length, bool)
+        self._constant[2:4] = False
         for name in names:
             start = self._dtype.fields[name][1]
             self._constant[start:start + self._dtype.fields[name][0].itemsize] = False
+        for start, length in layout.pads:
+            self._constant[start:start + length] = False
 
     def encode(self, values: np.ndarray, t_ns: Optional[np.ndarray] = None) -> bytes:
         values = np.asarray(values)
@@ -80,8 +86,9 @@ class BatchEncoder:
 
     def decode(self, data: bytes) -> Tuple[Optional[np.ndarray], np.ndarray]:
         """Inverse of `encode`: (stamps in ns or None, values (n, width)) of `length`-byte messages
-        back to back. ValueError unless every message is this layout's: the same length and, outside
-        the stamp and the float64 fields, the template's bytes (frame_id, names, lengths, padding)."""
+        back to back. ValueError unless every message is this layout's: little-endian CDR of the same
+        length whose bytes outside the stamp, the float64 fields and the alignment gaps are the
+        template's (frame_id, names, labels, sequence lengths)."""
         if len(data) % self.length:
             raise ValueError(f"{self.type_name}: {len(data)} bytes are not messages of {self.length} bytes")
         raw = np.frombuffer(data, np.uint8).reshape(-1, self.length)
@@ -102,8 +109,8 @@ class BatchEncoder:
 
 
 def _stamped(type_name: str, frame_id: str, doubles: int) -> BatchEncoder:
-    st, frame, fields = cdr._stamped(frame_id, doubles)
-    return BatchEncoder(type_name, st.pack(cdr.CDR_LE, 0, 0, frame, *([0.0] * doubles)), fields, True)
+    st, frame, layout = cdr._stamped(frame_id, doubles)
+    return BatchEncoder(type_name, st.pack(cdr.CDR_LE, 0, 0, frame, *([0.0] * doubles)), layout, True)
 
 
 def wrench_stamped(frame_id: str = BASE_FRAME) -> BatchEncoder:
@@ -126,7 +133,7 @@ vector3_stamped = point_stamped
 
 def clock() -> BatchEncoder:
     """rosgraph_msgs/Clock: the stamp only (width 0)."""
-    return BatchEncoder("rosgraph_msgs/msg/Clock", cdr.clock(0), cdr._CLOCK_LAYOUT.fields, True)
+    return BatchEncoder("rosgraph_msgs/msg/Clock", cdr.clock(0), cdr._CLOCK_LAYOUT, True)
 
 
 def joint_state(names: Sequence[str], counts: Tuple[int, int, int], frame_id: str = "") -> BatchEncoder:

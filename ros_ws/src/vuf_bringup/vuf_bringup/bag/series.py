@@ -5,7 +5,7 @@ labels: every bag our graph or the core backend records) is read in one numpy pa
 (`vuf_msgs_py.cdr_batch.BatchEncoder.decode`, the inverse of the core backend's encoder); any
 other topic message by message with `vuf_msgs_py.cdr`'s readers, or mcap_ros2 for bytes those do
 not read. Both give the same floats bit for bit (tests/vuf_msgs_py/test_cdr_batch.py,
-tests/vuf_bringup/test_series.py). A 25 s run's 112,500 series messages: ~0.8 s one by one,
+tests/vuf_bringup/test_bag_roundtrip.py). A 25 s run's 112,500 series messages: ~0.8 s one by one,
 ~0.05 s batched.
 """
 from __future__ import annotations
