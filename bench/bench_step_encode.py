@@ -1,14 +1,15 @@
 """The core backend's recording cost per step, outside the three stages: encoding the ten
-messages of a step, reading back what the stages take, handing them to the writer process.
+messages of a step, reading back what the stages take, writing them to the bag.
 
 Two ways, on the same numbers (a recorded 2 s incline run's arm outputs and the stages'
 results are not needed: the cost depends on the message sizes, not the values):
 - per_message: what the core loop did before issue 14: one `vuf_msgs_py.cdr` encode per
   message, the nodes' decoders on the wrench, pose, joint state and torque, one
-  `BagWriterProcess.write` per message;
+  `BagWriter.write` per message;
 - batched: `vuf_bringup.step_batch.StepBatch` (the loop now): the numbers into a row, one
-  `cdr_batch` encode per topic every 256 steps, one `write_steps` per batch.
-CPU time of this process (the writer child's work is on the other core and not counted),
+  `cdr_batch` encode per topic every 256 steps, one `BagWriter.write_steps` per batch.
+CPU time of this process, the bag's writing included (in-process since the writer assembles
+its records itself; before, a writer process on the other core did it and was not counted),
 so that a loaded machine changes the figure less than wall time would. One JSON line.
 
     python bench/bench_step_encode.py [--steps 12500] [--repeat 3]
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vuf_bringup.bag.writer_process import BagWriterProcess
+from vuf_bringup.bag.writer import BagWriter
 from vuf_bringup.core_backend import _slots
 from vuf_bringup.step_batch import StepBatch
 from vuf_description.model import JOINT_NAMES
@@ -44,7 +45,7 @@ def _inputs(steps: int):
             for _ in range(64)]  # cycled: the cost does not depend on the values
 
 
-def per_message(writer: BagWriterProcess, steps: int, inputs) -> None:
+def per_message(writer: BagWriter, steps: int, inputs) -> None:
     write = writer.write
     for k in range(steps):
         t_ns, x = k * DT_NS, inputs[k % len(inputs)]
@@ -73,7 +74,7 @@ def per_message(writer: BagWriterProcess, steps: int, inputs) -> None:
     del seen
 
 
-def batched(writer: BagWriterProcess, steps: int, inputs) -> None:
+def batched(writer: BagWriter, steps: int, inputs) -> None:
     batch = StepBatch(writer, _slots(6))
     state_values = operator.itemgetter(*LABELS)
     for k in range(steps):
@@ -92,12 +93,12 @@ def batched(writer: BagWriterProcess, steps: int, inputs) -> None:
 
 
 def _measure(fn, steps: int, inputs, tmp: Path, tag: str) -> float:
-    writer = BagWriterProcess(tmp / tag)
-    writer.wait_ready()
+    writer = BagWriter(tmp / tag)
+    writer.add_graph_topics()
     start = time.process_time()
     fn(writer, steps, inputs)
+    writer.close()  # the last chunk, the summary: part of the writing
     cpu = time.process_time() - start
-    writer.close()
     return cpu / steps * 1e6
 
 

@@ -1,14 +1,13 @@
-"""StepBatch + BagWriterProcess.write_steps: the bag a batch of steps makes is, message for
-message in file order, the bag the per-message encoder and `BagWriter.write` make from the same
-steps (irregular messages where they were inserted, plain writes before and after)."""
+"""StepBatch + BagWriter.write_steps: the bag a batch of steps makes is, byte for byte, the bag
+the per-message encoder and `BagWriter.write` make from the same steps (irregular messages
+where they were inserted, plain writes before and after)."""
 import struct
 
 import numpy as np
 import pytest
 
 from vuf_bringup.bag.reader import BagReader
-from vuf_bringup.bag.writer import BagWriter
-from vuf_bringup.bag.writer_process import BagWriterProcess
+from vuf_bringup.bag.writer import BagWriter, WriterOptions
 from vuf_bringup.step_batch import StepBatch
 from vuf_msgs_py import cdr, cdr_batch, topics
 
@@ -20,15 +19,18 @@ def _contents(bag_dir):
     return [(m.topic, m.log_time_ns, m.raw) for m in BagReader(bag_dir).messages(decode=False)]
 
 
-def test_batched_steps_make_the_per_message_bag(tmp_path):
+@pytest.mark.parametrize("options", [WriterOptions(), WriterOptions(chunk_size=1024, flush_interval_s=0.005)],
+                         ids=["default", "small chunks"])
+def test_batched_steps_make_the_per_message_bag(tmp_path, options):
     rng = np.random.default_rng(5)
-    direct = BagWriter(tmp_path / "direct")
-    direct.add_graph_topics()
-    child = BagWriterProcess(tmp_path / "child")
-    steps = StepBatch(child, SLOTS, capacity=4)  # 10 steps: two full batches and a partial one
+    direct = BagWriter(tmp_path / "direct" / "bag", options)
+    batched = BagWriter(tmp_path / "batched" / "bag", options)
+    for writer in (direct, batched):
+        writer.add_graph_topics()
+    steps = StepBatch(batched, SLOTS, capacity=4)  # 10 steps: two full batches and a partial one
     first = cdr.point_stamped(0, (1.0, 2.0, 3.0))
     direct.write(topics.SURFACE, first, 0)
-    child.write(topics.SURFACE, first, 0)
+    batched.write(topics.SURFACE, first, 0)
     for k in range(10):
         t_ns = k * 2_000_000
         w, x = rng.normal(size=6), rng.normal()
@@ -49,27 +51,31 @@ def test_batched_steps_make_the_per_message_bag(tmp_path):
     steps.flush()
     last = cdr.clock(10**9)
     direct.write(topics.CLOCK_TOPIC, last, 10**9)
-    child.write(topics.CLOCK_TOPIC, last, 10**9)
+    batched.write(topics.CLOCK_TOPIC, last, 10**9)
+    assert batched.counts == direct.counts and batched.flushed_counts == direct.flushed_counts
     direct.close()
-    child.close()
-    want = _contents(tmp_path / "direct")
+    batched.close()
+    want = _contents(direct.path)
     assert len(want) == 1 + 30 + 4 + 4 + 1
-    assert _contents(tmp_path / "child") == want
-    assert child.counts == direct.counts
+    assert _contents(batched.path) == want
+    assert batched.mcap_path.read_bytes() == direct.mcap_path.read_bytes()
+    assert (batched.path / "metadata.yaml").read_text() == (direct.path / "metadata.yaml").read_text()
 
 
 def test_bad_steps_are_refused(tmp_path):
-    child = BagWriterProcess(tmp_path / "bag")
-    steps = StepBatch(child, SLOTS)
+    writer = BagWriter(tmp_path / "bag")
+    writer.add_graph_topics()
+    steps = StepBatch(writer, SLOTS)
     with pytest.raises(struct.error, match="not a float"):  # a None is no number: no NaN made up for it
         steps.step(0, (0.0,) * 6 + (None, 0.0, 0.0))
     with pytest.raises(struct.error, match="expected 9 items"):
         steps.step(0, (0.0,) * 8)
-    with pytest.raises(ValueError, match="not 2 messages of 76"):
-        child.write_steps([0, 1], [(topics.WRENCH, 76, b"\0" * 76)])
+    with pytest.raises(ValueError, match=f"{topics.WRENCH}: 76 bytes are not 2 messages of 76"):
+        writer.write_steps([0, 1], [(topics.WRENCH, 76, b"\0" * 76)])
     with pytest.raises(ValueError, match="outside the 1 steps"):
-        child.write_steps([0], [(topics.CLOCK_TOPIC, 12, cdr.clock(0))], [(1, 0, topics.DIAGNOSTICS, b"", 0)])
-    with pytest.raises(KeyError, match="not in this bag"):
-        child.write_steps([0], [("/nope", 12, cdr.clock(0))])
-    child.close()
-    assert sum(child.counts.values()) == 0, "nothing refused was counted or written"
+        writer.write_steps([0], [(topics.CLOCK_TOPIC, 12, cdr.clock(0))], [(1, 0, topics.DIAGNOSTICS, b"", 0)])
+    with pytest.raises(KeyError, match="'/nope' was not added"):
+        writer.write_steps([0], [("/nope", 12, cdr.clock(0))])
+    writer.close()
+    assert sum(writer.counts.values()) == 0, "nothing refused was counted or written"
+    assert _contents(writer.path) == []

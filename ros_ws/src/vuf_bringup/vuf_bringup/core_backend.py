@@ -6,8 +6,9 @@ float64 survives CDR bit for bit, so the stages take them without the bytes), an
 recorded with the bytes the nodes publish: a step's ten messages are one row of numbers, encoded
 256 steps at a time by `vuf_msgs_py.cdr_batch` (the layouts of `vuf_msgs_py.cdr`, which the
 nodes publish with; the same bytes, tests/vuf_msgs_py/test_cdr_batch.py) and written in the
-graph's order to the same kind of bag (by a `BagWriterProcess`, on the other core): the
-analysis tools cannot tell the backends apart, and the force traces are equal sample for
+graph's order to the same kind of bag (`BagWriter.write_steps`, in this process: ~1 µs a
+message, the chunks' compression included; docs/benchmarks.md bench_bag_writer): the analysis
+tools cannot tell the backends apart, and the force traces are equal sample for
 sample (tests/vuf_bringup/test_run_backends.py compares the bags message for message).
 """
 from __future__ import annotations
@@ -31,7 +32,7 @@ from vuf_controller.outer_loop import ImpedanceStage
 from vuf_msgs_py import cdr_batch, messages, state_layout, topics
 from vuf_msgs_py.messages import quaternion_from_matrix
 
-from .bag.writer_process import BagWriterProcess
+from .bag.writer import BagWriter
 from .orchestrator import force_reflex, initial_positions
 from .scenario import Scenario
 from .step_batch import StepBatch
@@ -63,7 +64,8 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
         inner_params = InnerLoopParams(scenario.reference_params(), scenario.pid, scenario.ik)
         inner_state = InnerLoopState()
         bag_dir = Path(out_dir) / "bag"
-        writer = BagWriterProcess(bag_dir)
+        writer = BagWriter(bag_dir)
+        writer.add_graph_topics()
         write = _writer(writer)
         write(topics.ROBOT_DESCRIPTION, String(data=urdf), 0)
         steps = StepBatch(writer, _slots(len(sim.output.q)))
@@ -134,7 +136,7 @@ def _slots(joints: int):
             (topics.REFERENCE_POSE, cdr_batch.pose_stamped())]
 
 
-def _writer(writer: BagWriterProcess):
+def _writer(writer: BagWriter):
     def write(topic: str, msg, t_ns: int) -> None:
         writer.write(topic, serialize_message(msg), t_ns)
     return write

@@ -4,9 +4,10 @@ Each step of the core backend records the same ten messages (arm_sim's six, the 
 two, ik_pid's two). `StepBatch` keeps one row of float64 per step (the float fields of the ten
 messages side by side) and, every `capacity` steps, encodes each topic's column block with
 `vuf_msgs_py.cdr_batch` (one numpy pass per topic instead of one `struct.pack` per message)
-and hands the whole batch to the `BagWriterProcess` in one pipe message. The child writes the
-messages in the order the loop produced them, step by step, with any irregular message (a
-diagnostics report) where it came: the bag is the file the per-message loop wrote.
+and hands the whole batch to `BagWriter.write_steps`, which lays out the records of all the
+batch's messages with numpy too, in the order the loop produced them, step by step, with any
+irregular message (a diagnostics report) where it came: the bag is byte for byte the file the
+per-message loop wrote with `BagWriter.write`.
 
 A run that stops mid-step (an error, Ctrl-C) records the steps it completed (`step`).
 """
@@ -19,15 +20,17 @@ import numpy as np
 
 from vuf_msgs_py.cdr_batch import BatchEncoder
 
-from .bag.writer_process import BagWriterProcess
+from .bag.writer import BagWriter
 
-STEPS_PER_BATCH = 256  # ~2,560 messages a pipe message, as BagWriterProcess.BATCH_MESSAGES
+# ~2,560 messages a batch: numpy's per-call overhead spread thin. A SIGKILL loses the steps of
+# the batch along with the open chunk; an error or Ctrl-C does not (run_core flushes them).
+STEPS_PER_BATCH = 256
 
 
 class StepBatch:
     """`insert` the irregular messages of a step, then `step` with its numbers to close it."""
 
-    def __init__(self, writer: BagWriterProcess, slots: Sequence[Tuple[str, BatchEncoder]],
+    def __init__(self, writer: BagWriter, slots: Sequence[Tuple[str, BatchEncoder]],
                  capacity: int = STEPS_PER_BATCH) -> None:
         self.writer, self.capacity = writer, int(capacity)
         self.topics = [topic for topic, _ in slots]
@@ -71,4 +74,4 @@ class StepBatch:
         values = self._values[:n]
         messages = [(topic, encoder.length, encoder.encode(values[:, self.columns[topic]], t_ns))
                     for topic, encoder in zip(self.topics, self.encoders)]
-        self.writer.write_steps(t_ns.tolist(), messages, extras)
+        self.writer.write_steps(t_ns, messages, extras)

@@ -129,11 +129,88 @@ def bagfile_information(
 
 def write_metadata_yaml(bag_dir: Path, info: Mapping[str, Any]) -> Path:
     """Write ``metadata.yaml`` atomically, so a crash never leaves half a file."""
-    path = Path(bag_dir) / METADATA_FILE
-    tmp = path.with_name(METADATA_FILE + ".tmp")
-    tmp.write_text(dump_yaml({"rosbag2_bagfile_information": dict(info)}), encoding="utf-8")
+    return _replace(Path(bag_dir) / METADATA_FILE, dump_yaml({"rosbag2_bagfile_information": dict(info)}))
+
+
+def _replace(path: Path, text: str) -> Path:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
     return path
+
+
+class MetadataYaml:
+    """`write_metadata_yaml` for a bag whose metadata.yaml is rewritten after every chunk.
+
+    Between two chunks only integers change (counts, start, duration), and PyYAML's
+    representer takes ~3 ms for the ~600 nodes of the graph's eleven topics. So the text is
+    dumped once with a placeholder number for each integer, cut at the placeholders, and the
+    integers are put between the pieces (an int is a plain scalar, its digits change nothing
+    around it). Whenever anything else changes (a topic added), the pieces are made again and
+    checked against `dump_yaml` of the real values; if a placeholder's digits are also found
+    elsewhere in the text (a topic name made of them), every write uses `dump_yaml`.
+    """
+
+    _PLACEHOLDER = 10**40  # + i: all of one width, so none contains another
+
+    def __init__(self, bag_dir: Path) -> None:
+        self.path = Path(bag_dir) / METADATA_FILE
+        self._skeleton: Any = None
+        self._pieces: Optional[List[str]] = None
+
+    def write(self, info: Mapping[str, Any]) -> Path:
+        return _replace(self.path, self.text(info))
+
+    def text(self, info: Mapping[str, Any]) -> str:
+        data = {"rosbag2_bagfile_information": dict(info)}
+        values: List[int] = []
+        skeleton = _lift_ints(data, values.append, lambda v: _INT)
+        if skeleton != self._skeleton:
+            self._skeleton = skeleton
+            self._pieces = None
+            full = dump_yaml(data)
+            pieces = self._cut(data, len(values))
+            if pieces is not None and _join(pieces, values) == full:
+                self._pieces = pieces
+            return full
+        return dump_yaml(data) if self._pieces is None else _join(self._pieces, values)
+
+    def _cut(self, data: Any, count: int) -> Optional[List[str]]:
+        marks = iter(range(self._PLACEHOLDER, self._PLACEHOLDER + count))
+        text = dump_yaml(_lift_ints(data, lambda v: None, lambda v: next(marks)))
+        pieces, position = [], 0
+        for i in range(count):
+            mark = str(self._PLACEHOLDER + i)
+            at = text.find(mark, position)
+            if at < 0 or text.count(mark) != 1:  # only then is this the integer's own place
+                return None
+            pieces.append(text[position:at])
+            position = at + len(mark)
+        pieces.append(text[position:])
+        return pieces
+
+
+_INT = object()  # where an integer was, in a skeleton
+
+
+def _lift_ints(value: Any, seen, replace) -> Any:
+    """`value` rebuilt with each int (not bool) replaced by replace(int), in dump order; seen(int) for each."""
+    if type(value) is int:
+        seen(value)
+        return replace(value)
+    if isinstance(value, dict):
+        return {k: _lift_ints(v, seen, replace) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_lift_ints(v, seen, replace) for v in value]
+    return value
+
+
+def _join(pieces: List[str], values: List[int]) -> str:
+    out = [pieces[0]]
+    for value, piece in zip(values, pieces[1:]):
+        out.append(str(value))
+        out.append(piece)
+    return "".join(out)
 
 
 def read_metadata_yaml(bag_dir: Path) -> Dict[str, Any]:

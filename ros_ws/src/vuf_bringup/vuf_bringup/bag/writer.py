@@ -1,39 +1,55 @@
 """A rosbag2 directory writer: metadata.yaml plus one chunked, indexed MCAP file.
 
-The MCAP file is written with the `mcap` library (profile ros2, schema encoding ros2msg from
-`vuf_msgs_py.schema`, message encoding cdr, channel metadata ``offered_qos_profiles`` and
-``topic_type_hash`` as rosbag2_storage_mcap writes them). Crash safety: messages collect in
-the open chunk only; each finished chunk goes to the kernel in one unbuffered write, so a
-process killed at any instant leaves every finished chunk readable, and metadata.yaml is
-rewritten (atomically) after every chunk with the counts that are on disk. A crash therefore
-loses at most the open chunk; `flush_interval_s` (of log time) bounds how old that chunk gets.
+The MCAP file is the one `mcap.writer.Writer` would write (profile ros2, schema encoding
+ros2msg from `vuf_msgs_py.schema`, message encoding cdr, channel metadata
+``offered_qos_profiles`` and ``topic_type_hash`` as rosbag2_storage_mcap writes them), but we
+assemble it ourselves (`mcap_file.McapFile`), for speed: mcap's `Writer.add_message` is pure
+Python (a Message object, a RecordBuilder per record, a MessageIndex tuple, statistics), and
+`write` through it took 8-11 us a message, ~1.5 s of CPU for the core backend's ~125,000
+messages of a 25 s run. Packing the Message and MessageIndex records ourselves, `write` takes
+1.5-2.8 us a call (2.7-4.2 us amortised with the chunks' compression and metadata.yaml), and
+`write_steps`, which lays out a batch of steps' records with numpy (`step_records`), 0.8-1.4 us
+a message all included, of which ~0.2 us is the records (docs/benchmarks.md, bench_bag_writer).
+Every other record is still serialised by `mcap.records`, and tests/vuf_bringup/test_bag_writer.py
+holds the file byte for byte to mcap's Writer driven message by message with the same
+chunk-closing rule (the oracle).
+
+Crash safety: messages collect in the open chunk only; each finished chunk goes to the kernel
+with its message indexes in one unbuffered write, so a process killed at any instant leaves
+every finished chunk readable, and metadata.yaml is rewritten (atomically) after every chunk
+with the counts that are on disk. A crash therefore loses at most the open chunk;
+`flush_interval_s` (of log time) bounds how old that chunk gets. A chunk closes at the message
+that brings its bytes (MESSAGE_RECORD_OVERHEAD + len(data) per message) to chunk_size or its
+log time to flush_interval_s after the chunk's first message.
 """
 from __future__ import annotations
 
+import operator
 import os
 import threading
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, BinaryIO, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, BinaryIO, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-from mcap.writer import CompressionType, IndexType, Writer
+import numpy as np
 
 from vuf_msgs_py.schema import ros2msg_schema, split_type_name, type_hash
 from vuf_msgs_py.topics import TOPICS
 
+from .mcap_file import MESSAGE_RECORD_OVERHEAD, McapFile
 from .metadata import (
+    MetadataYaml,
     QoSLike,
     TopicEntry,
     bagfile_information,
     dump_yaml,
     offered_qos_yaml,
     qos_profiles,
-    write_metadata_yaml,
 )
+from .step_records import Extra, Records, Slot, step_records
 
-# Opcode, record length, channel id, sequence, log time, publish time.
-MESSAGE_RECORD_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+_COMPRESSION = ("zstd", "lz4", "none")
+_MAX_TIME_NS = 2**63 - 1  # write_steps' times are int64 (year 2262 in Unix time)
 
 
 @dataclass(frozen=True)
@@ -66,24 +82,18 @@ def _range(name: str):
 
 
 class _UnbufferedSink:
-    """What mcap's Writer writes to: every write goes straight to the kernel (no user-space
-    buffer that a SIGKILL would discard); `tell` is tracked, not asked of the OS."""
+    """Where the MCAP file goes: every write straight to the kernel (no user-space buffer that
+    a SIGKILL would discard)."""
 
     def __init__(self, path: Path, fsync: bool) -> None:
         self._file: BinaryIO = open(path, "xb", buffering=0)
-        self._position = 0
         self._fsync = fsync
 
-    def write(self, data: bytes) -> int:
+    def write(self, data: bytes) -> None:
         view = memoryview(data)
         while view:
             written = self._file.write(view)
             view = view[written:]
-        self._position += len(data)
-        return len(data)
-
-    def tell(self) -> int:
-        return self._position
 
     def flush(self) -> None:
         if self._fsync:
@@ -95,17 +105,16 @@ class _UnbufferedSink:
 
 @dataclass
 class _Topic:
-    entry: TopicEntry
+    entry: TopicEntry  # message_count: the messages in finished chunks
     channel_id: int
-    pending: int = 0  # messages in the open chunk
 
 
 class BagWriter:
     """Write already-serialized CDR messages into a new rosbag2 directory at `path`.
 
-    ``add_topic`` each topic, then ``write(topic, cdr_bytes, log_time_ns, stamp_ns)``; ``close``
-    (or leave the ``with`` block) finishes the summary, the ``rosbag2`` metadata record and the
-    final metadata.yaml.
+    ``add_topic`` each topic, then ``write(topic, cdr_bytes, log_time_ns, stamp_ns)`` (or
+    ``write_steps`` for a batch of fixed-length messages); ``close`` (or leave the ``with``
+    block) finishes the summary, the ``rosbag2`` metadata record and the final metadata.yaml.
     """
 
     def __init__(self, path: Union[str, Path], options: WriterOptions = WriterOptions(),
@@ -118,20 +127,20 @@ class BagWriter:
         self.path.mkdir(parents=True, exist_ok=True)
         self.mcap_path = self.path / f"{self.path.name}_0.mcap"
         self._sink = _UnbufferedSink(self.mcap_path, options.fsync)
-        # The writer never closes chunks itself; `write` does, so it knows what is on disk.
-        self._mcap = Writer(self._sink, chunk_size=1 << 62, compression=_COMPRESSION[options.compression],
-                            index_types=IndexType.ALL)
-        self._mcap.start(profile="ros2", library=f"vuf-force bag writer ({_mcap_library()})")
+        self._mcap = McapFile(self._sink.write, options.compression, profile="ros2",
+                              library=f"vuf-force bag writer ({_mcap_library()})")
         self._topics: Dict[str, _Topic] = {}
+        self._by_channel: Dict[int, _Topic] = {}
         self._schemas: Dict[str, int] = {}
-        self._chunk_bytes = 0
-        self._chunk_start_ns: Optional[int] = None
-        self._pending_range: List[Optional[int]] = [None, None]
+        self._chunk_size = options.chunk_size
+        self._chunk_bytes = 0  # MESSAGE_RECORD_OVERHEAD + len(data) of each message in the open chunk
+        self._chunk_start_ns: Optional[int] = None  # log time of the open chunk's first message
         self._flushed_range: List[Optional[int]] = [None, None]
         self._interval_ns = int(round(options.flush_interval_s * 1e9))
         self.closed = False
         # Recorder callbacks may run on several executor threads; chunk state is shared.
         self._lock = threading.RLock()
+        self._metadata = MetadataYaml(self.path)
         self._write_metadata()
 
     # -- topics -------------------------------------------------------------------------
@@ -163,7 +172,7 @@ class BagWriter:
             topic=name, message_encoding=serialization_format, schema_id=self._schemas[type_name],
             metadata={"offered_qos_profiles": offered_qos_yaml(profiles), "topic_type_hash": digest})
         entry = TopicEntry(name, type_name, serialization_format, profiles, digest, 0)
-        self._topics[name] = _Topic(entry, channel_id)
+        self._topics[name] = self._by_channel[channel_id] = _Topic(entry, channel_id)
         return channel_id
 
     def add_graph_topics(self, names: Optional[Sequence[str]] = None) -> None:
@@ -184,23 +193,87 @@ class BagWriter:
             record = self._topics[topic]
         except KeyError:
             self._check_open()
-            raise KeyError(f"topic {topic!r} was not added; bag topics are {sorted(self._topics)}") from None
+            raise self._unknown(topic) from None
         if self.closed:
             self._check_open()
+        if type(data) is not bytes:
+            data = _as_bytes(topic, data)
         log_time_ns = int(log_time_ns)
-        self._mcap.add_message(channel_id=record.channel_id, log_time=log_time_ns, data=data,
-                               publish_time=log_time_ns if stamp_ns is None else int(stamp_ns),
-                               sequence=sequence)
-        record.pending += 1
-        low, high = self._pending_range
-        self._pending_range = [log_time_ns if low is None or log_time_ns < low else low,
-                               log_time_ns if high is None or log_time_ns > high else high]
+        self._mcap.add_message(record.channel_id, log_time_ns, log_time_ns if stamp_ns is None else int(stamp_ns),
+                               sequence, data)
         self._chunk_bytes += MESSAGE_RECORD_OVERHEAD + len(data)
         if self._chunk_start_ns is None:
             self._chunk_start_ns = log_time_ns
-        if self._chunk_bytes >= self.options.chunk_size or (
+        if self._chunk_bytes >= self._chunk_size or (
                 self._interval_ns and log_time_ns - self._chunk_start_ns >= self._interval_ns):
             self._flush()
+
+    def write_steps(self, times: Sequence[int], messages: Sequence[Tuple[str, int, bytes]],
+                    extras: Sequence[Tuple[int, int, str, bytes, int]] = ()) -> None:
+        """len(times) steps at once, the bytes `write` would make of them message by message.
+
+        `messages` are (topic, length, data): `data` holds one `length`-byte message per step,
+        step i's logged (and published) at times[i]; step i writes them in the order given.
+        `extras` are (step, slot, topic, data, log time): written in step `step` just before the
+        message of `messages[slot]` (slot len(messages): after the step's last), in the order
+        given. Everything is checked before anything is written.
+        """
+        with self._lock:
+            self._check_open()
+            self._append(step_records(*self._steps(times, messages, extras)))
+
+    def _steps(self, times, messages, extras) -> Tuple[np.ndarray, List[Slot], List[Extra]]:
+        t = _log_times(times)
+        n = len(t)
+        slots = []
+        for topic, length, data in messages:
+            channel, raw, length = self._channel(topic), _buffer(topic, data), operator.index(length)
+            if length < 0 or raw.size != n * length:
+                raise ValueError(f"{topic}: {raw.size} bytes are not {n} messages of {length}")
+            slots.append(Slot(channel, length, raw.reshape(n, length)))
+        rows = []
+        for step, slot, topic, data, log_time_ns in extras:
+            if not (0 <= step < n and 0 <= slot <= len(slots)):
+                raise ValueError(f"an extra message ({topic} at step {step}, slot {slot}) is outside "
+                                 f"the {n} steps or their {len(slots)} slots")
+            log_time_ns = int(log_time_ns)
+            if not 0 <= log_time_ns <= _MAX_TIME_NS:
+                raise ValueError(f"{topic}: log time {log_time_ns} ns is outside [0, {_MAX_TIME_NS}]")
+            rows.append(Extra(int(step), int(slot), self._channel(topic), bytes(_as_bytes(topic, data)), log_time_ns))
+        rows.sort(key=lambda e: (e.step, e.slot))  # stable: the extras of one place keep their order
+        return t, slots, rows
+
+    def _append(self, records: Records) -> None:
+        """Records in the open chunk, closing chunks at the messages where `_write` would."""
+        ends = np.cumsum(records.sizes)
+        first = 0
+        while first < len(ends):
+            close = self._closing(records.times, ends, first)
+            stop = len(ends) if close is None else close + 1
+            begin, end = (int(ends[first - 1]) if first else 0), int(ends[stop - 1])
+            self._mcap.add_records(records.data[begin:end], records.channels[first:stop],
+                                   records.times[first:stop], ends[first:stop] - records.sizes[first:stop] - begin)
+            if self._chunk_start_ns is None:
+                self._chunk_start_ns = int(records.times[first])
+            self._chunk_bytes += end - begin
+            if close is not None:
+                self._flush()
+            first = stop
+
+    def _closing(self, times: np.ndarray, ends: np.ndarray, first: int) -> Optional[int]:
+        """The first message from `first` on at which the open chunk reaches chunk_size bytes
+        or spans the flush interval (`_write`'s rule), or None; `ends`: cumulative bytes."""
+        before = int(ends[first - 1]) if first else 0
+        # sizes are > 0, so `ends` increases strictly: the first end at or past the limit
+        close = int(np.searchsorted(ends, self._chunk_size - self._chunk_bytes + before, side="left"))
+        if self._interval_ns:
+            start = self._chunk_start_ns if self._chunk_start_ns is not None else int(times[first])
+            threshold = start + self._interval_ns  # log times are not monotonic: scan, up to the size close
+            if threshold <= _MAX_TIME_NS:
+                late = np.flatnonzero(times[first:close + 1] >= threshold)
+                if late.size:
+                    close = first + int(late[0])
+        return close if close < len(ends) else None
 
     def flush(self) -> None:
         """Close the open chunk, hand it to the kernel and rewrite metadata.yaml."""
@@ -211,12 +284,11 @@ class BagWriter:
         self._check_open()
         if not self._chunk_bytes:
             return
-        self._mcap.flush()
-        for record in self._topics.values():
-            record.entry.message_count += record.pending
-            record.pending = 0
-        self._flushed_range = _merge(self._flushed_range, self._pending_range)
-        self._pending_range = [None, None]
+        closed = self._mcap.finish_chunk()
+        self._sink.flush()
+        for channel, count in closed.counts.items():
+            self._by_channel[channel].entry.message_count += count
+        self._flushed_range = _merge(self._flushed_range, [closed.start, closed.end])
         self._chunk_bytes = 0
         self._chunk_start_ns = None
         self._write_metadata()
@@ -236,13 +308,14 @@ class BagWriter:
         self._sink.flush()
         self._sink.close()
         self.closed = True
-        write_metadata_yaml(self.path, info)
+        self._metadata.write(info)
 
     # -- counts -------------------------------------------------------------------------
     @property
     def counts(self) -> Dict[str, int]:
         """Messages accepted per topic (on disk or in the open chunk)."""
-        return {name: t.entry.message_count + t.pending for name, t in self._topics.items()}
+        pending = self._mcap.open_counts()
+        return {name: t.entry.message_count + pending.get(t.channel_id, 0) for name, t in self._topics.items()}
 
     @property
     def flushed_counts(self) -> Dict[str, int]:
@@ -258,19 +331,54 @@ class BagWriter:
         if self.closed:
             raise RuntimeError(f"bag {self.path} is closed")
 
+    def _unknown(self, topic: str) -> KeyError:
+        return KeyError(f"topic {topic!r} was not added; bag topics are {sorted(self._topics)}")
+
+    def _channel(self, topic: str) -> int:
+        try:
+            return self._topics[topic].channel_id
+        except KeyError:
+            raise self._unknown(topic) from None
+
     def _info(self) -> Dict[str, Any]:
         start, end = self._flushed_range
         return bagfile_information([self.mcap_path.name], [t.entry for t in self._topics.values()],
                                    start, end, self.custom_data)
 
     def _write_metadata(self) -> None:
-        write_metadata_yaml(self.path, self._info())
+        self._metadata.write(self._info())
 
     def __enter__(self) -> "BagWriter":
         return self
 
     def __exit__(self, *exc_info: Any) -> None:
         self.close()
+
+
+def _as_bytes(topic: str, data) -> Union[bytes, bytearray, memoryview]:
+    """A message's bytes: bytes, bytearray, or a contiguous memoryview (as bytes)."""
+    if isinstance(data, (bytes, bytearray)):
+        return data
+    if isinstance(data, memoryview):
+        return data.cast("B")
+    raise TypeError(f"{topic}: a message must be bytes, bytearray or memoryview, not {type(data).__name__}")
+
+
+def _buffer(topic: str, data) -> np.ndarray:
+    try:
+        return np.frombuffer(data, np.uint8)
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"{topic}: messages must be a bytes-like object ({err})") from None
+
+
+def _log_times(times) -> np.ndarray:
+    """`times` as int64 nanoseconds; integers in [0, 2**63) only (no float rounded silently)."""
+    t = np.asarray(times)
+    if t.ndim != 1 or (t.size and t.dtype.kind not in "iu"):
+        raise ValueError(f"times must be a 1-D sequence of integer nanoseconds, not {t.dtype} of shape {t.shape}")
+    if t.size and (t.min() < 0 or t.max() > _MAX_TIME_NS):
+        raise ValueError(f"times must be in [0, {_MAX_TIME_NS}] ns, got [{t.min()}, {t.max()}]")
+    return t.astype(np.int64)
 
 
 def _merge(a: List[Optional[int]], b: List[Optional[int]]) -> List[Optional[int]]:
