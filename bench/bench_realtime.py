@@ -25,7 +25,7 @@ from pathlib import Path
 
 from vuf_bringup import scenario as scenarios
 from vuf_description.arms import DEFAULT_ARM
-from vuf_bringup.analysis.metrics import peak_metrics
+from vuf_bringup.analysis.metrics import compute_metrics, peak_metrics
 from vuf_bringup.bag.reader import BagReader
 from vuf_bringup.bag.series import load_series
 from vuf_bringup.orchestrator import GraphRun, lock_domain
@@ -75,7 +75,9 @@ def bench(rate: int, duration: float, busy_loops: int = 0) -> dict:
                 if msg.topic == topics.DIAGNOSTICS:
                     arm_sim = [st for st in msg.decoded.status if st.name == "arm_sim"]
                     last_diag = arm_sim[0] if arm_sim else last_diag  # the nodes share /diagnostics
-            peaks = peak_metrics(load_series(result.bag_dir), DEFAULT_ARM.velocity_limits)
+            bag_series = load_series(result.bag_dir)
+            peaks = peak_metrics(bag_series, DEFAULT_ARM.velocity_limits)
+            peaks["peak_force_N"] = compute_metrics(bag_series, sc.task.f_r)["force"]["peak_force_N"]  # measured
     finally:
         for proc in busy:
             proc.kill()
