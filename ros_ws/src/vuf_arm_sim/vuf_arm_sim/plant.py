@@ -226,7 +226,14 @@ class Plant:
         n, valid, trip, trip_f, braked, f, x_e, inside = pk.plant_step(
             self._constants(params, guard), self._work, q, qd, tau, float(t0), float(dt), guard is not None,
             guard is not None and guard.braked, has_filtered, known, out)
-        t = t0 + dt
+        return self.stepped(t0 + dt, sensor, ideal, out, n, valid, trip, trip_f, braked, f, x_e, inside, guard)
+
+    def stepped(self, t: float, sensor: SensorState, ideal: bool, out: np.ndarray, n: int, valid: bool, trip: int,
+                trip_f: float, braked: bool, f: float, x_e: float, inside: bool,
+                guard: Optional[StopGuard]) -> Tuple[PlantState, PlantOutput]:
+        """The state and output of a step that `plant_kernels.plant_step` made into `out` (its
+        results after it) from a state whose sensor was `sensor`: `step`'s, and the core backend's
+        compiled steps' (vuf_bringup.core_kernel) when they hand the run back."""
         q, qd, measured = out[pk.O_Q:pk.O_Q + 6], out[pk.O_QD:pk.O_QD + 6], out[pk.O_WRENCH:pk.O_WRENCH + 6]
         self._at = q
         # the state's reading is the output's wrench (one array: neither may be modified in place)
@@ -240,6 +247,16 @@ class Plant:
         return PlantState(t, q, qd, sensor), PlantOutput(
             t, q, qd, out[pk.O_TAU:pk.O_TAU + 6], measured, out[pk.O_TRUE:pk.O_TRUE + 6], f, out[pk.O_P:pk.O_P + 3],
             out[pk.O_R:pk.O_R + 9].reshape(3, 3), out[pk.O_V:pk.O_V + 6], x_e, inside, n, valid, tripped, braked)
+
+    def constants(self, params: PlantParams, guard: Optional[StopGuard]) -> np.ndarray:
+        """plant_step's constant array K for these params and guard (read-only to the caller)."""
+        return self._constants(params, guard)
+
+    def workspace(self, q: np.ndarray) -> Tuple[np.ndarray, bool]:
+        """plant_step's workspace and whether it holds the kinematics at q (the state's q, the
+        array the last step ended on). A caller that runs plant_step on it must hand the result
+        to `stepped`, which records the new q."""
+        return self._work, q is self._at
 
     # -- internals ----------------------------------------------------------------------------
 

@@ -147,11 +147,20 @@ class ArmSimulation:
         guard = self.guard
         if brake and not guard.braked:
             guard = replace(guard, braked=True)
-        self.state, self.output = self.plant.step(self.state, tau, self.plant_params, self.sim_params.dt, guard)
-        self.k += 1
-        if self.output.stop_reason:
-            self.engage(self.output.stop_reason)
+        state, output = self.plant.step(self.state, tau, self.plant_params, self.sim_params.dt, guard)
+        self.adopt(state, output)
         return self.output
+
+    def adopt(self, state: PlantState, output: PlantOutput, steps: int = 1, tau: Optional[np.ndarray] = None) -> None:
+        """The state and output after `steps` periods stepped with the plant (`advance`'s, or the
+        core backend's compiled steps', each with its command held; `tau` the last one); a reflex
+        tripped in the last engages the stop."""
+        if tau is not None:
+            self.last_tau = tau
+        self.state, self.output = state, output
+        self.k += steps
+        if output.stop_reason:
+            self.engage(output.stop_reason)
 
     def engage(self, reason: str) -> bool:
         """Engage the protective stop at the present sim time; True if it was not engaged."""

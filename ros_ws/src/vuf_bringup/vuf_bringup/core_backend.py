@@ -2,7 +2,10 @@
 
 The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop` built from the
 URDF text arm_sim publishes), fed with the numbers the nodes read from their messages (a
-float64 survives CDR bit for bit, so the stages take them without the bytes), and every message
+float64 survives CDR bit for bit, so the stages take them without the bytes). Stretches of
+ordinary steps run in one compiled call (`fused_steps`, `core_kernel`: the kernels the objects
+call, ~23 µs a step where the objects take ~120), handing every other step (start-up zeroing,
+a fault, a trip, a diagnostics step) back to the objects with the state they would have; every message
 recorded with the bytes the nodes publish: a step's ten messages are one row of numbers, encoded
 256 steps at a time by `vuf_msgs_py.cdr_batch` (the layouts of `vuf_msgs_py.cdr`, which the
 nodes publish with; the same bytes, tests/vuf_msgs_py/test_cdr_batch.py) and written in the
@@ -33,6 +36,7 @@ from vuf_msgs_py import cdr_batch, messages, state_layout, topics
 from vuf_msgs_py.messages import quaternion_from_matrix
 
 from .bag.writer import BagWriter
+from .fused_steps import FusedSteps
 from .orchestrator import force_reflex, initial_positions
 from .scenario import Scenario
 from .step_batch import StepBatch
@@ -47,9 +51,14 @@ class CoreRunResult:
     wall_time_s: float
     steps: int
     counts: Dict[str, int]
+    fused_steps: int = 0  # of `steps`, those run in core_kernel's stretches
 
 
-def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None) -> CoreRunResult:
+def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None,
+             fused: bool = True) -> CoreRunResult:
+    """Run the scenario; `fused`: ordinary steps in core_kernel's compiled stretches (the same
+    bag byte for byte as without: tests/vuf_bringup/test_fused_steps.py), the others through the
+    stage objects one by one."""
     start = time.monotonic()  # the wall time counts the set-up (tables, kernels, writer) too
     run = scenario.run
     # Ctrl-C or SIGTERM between steps (and after the set-up), never inside rclpy's C++ or a
@@ -72,8 +81,14 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
         state_values = operator.itemgetter(*state_layout.IMPEDANCE_STATE_LABELS)
         diag_every = max(1, int(round(DIAGNOSTICS_EVERY_S / run.dt)))
         last_report = 0.0
+        stretches = FusedSteps(sim, stage, inner, inner_params, steps, diag_every, on_trip=lambda s: steps.insert(
+            topics.DIAGNOSTICS, serialize_message(_diagnostics(s)), s.t_ns)) if fused else None
         try:
             while not sim.finished:
+                if stretches is not None:
+                    inner_state = stretches.stretch(inner_state)
+                    if sim.finished:
+                        break
                 t_ns, out = sim.t_ns, sim.output
                 # arm_sim: the state of step k
                 w = tuple(out.wrench.tolist())
@@ -113,7 +128,8 @@ def run_core(scenario: Scenario, out_dir: Path, progress: Optional[Callable[[flo
                 writer.close()
     if progress:
         progress(run.duration)
-    return CoreRunResult(bag_dir, time.monotonic() - start, sim.k, writer.counts)
+    return CoreRunResult(bag_dir, time.monotonic() - start, sim.k, writer.counts,
+                         stretches.fused if stretches is not None else 0)
 
 
 def controller_pose(quaternion, position, tool_pose: bool):

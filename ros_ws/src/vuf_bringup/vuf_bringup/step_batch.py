@@ -63,6 +63,19 @@ class StepBatch:
         if n + 1 == self.capacity:
             self.flush()
 
+    def free_rows(self) -> np.ndarray:
+        """The rows the next steps fill in place (`commit` closes them): the rest of the batch."""
+        return self._values[len(self._t_ns):]
+
+    def commit(self, t_ns: Sequence[int]) -> None:
+        """Close one step per stamp, each with the next row of `free_rows` already filled."""
+        n = len(self._t_ns)
+        if n + len(t_ns) > self.capacity:
+            raise ValueError(f"commit: {len(t_ns)} steps do not fit the {self.capacity - n} rows left")
+        self._t_ns.extend(t_ns)
+        if len(self._t_ns) == self.capacity:
+            self.flush()
+
     def flush(self) -> None:
         """Encode and hand over the closed steps (an open step's inserted messages are dropped)."""
         n = len(self._t_ns)

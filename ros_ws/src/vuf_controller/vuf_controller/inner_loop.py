@@ -132,6 +132,14 @@ def _state_array(state: InnerLoopState, holding: bool) -> np.ndarray:
     return array
 
 
+def _stepped_state(state: InnerLoopState, pid_state: pid.PIDState, q_des, ok: bool, flags: int,
+                   vector: np.ndarray) -> InnerLoopState:
+    new = _frozen(InnerLoopState, _STATE_FIELDS, (pid_state, q_des, state.ik_failures + (not ok),
+                                                  state.ik_clamped + bool(flags & K.IK_CLAMPED), None))
+    new.__dict__["_vector"] = (vector, pid_state)  # the next step's kernel state, built once
+    return new
+
+
 def load_kernels() -> None:
     """Load (or, on the first run after install, compile) the inner loop's kernels in this
     process, on the Table 2 arm: numba's first call costs ~1 s even from its cache, and the
@@ -232,11 +240,29 @@ class InnerLoop:
             pid_state, fault = self._pid_result(state, flags, tau, integral, pid_q_des, tau_g, dt)
         else:  # the usual step
             pid_state, fault = pid.PIDState(integral, pid_q_des, tau_g, tau), ""
-        new = _frozen(InnerLoopState, _STATE_FIELDS, (pid_state, q_des, state.ik_failures + (not ok),
-                                                      state.ik_clamped + bool(flags & K.IK_CLAMPED), None))
-        new.__dict__["_vector"] = (vector, pid_state)
+        new = _stepped_state(state, pid_state, q_des, ok, flags, vector)
         return new, _frozen(InnerLoopOutput, _OUTPUT_FIELDS,
                             (tau, p_ref, R, p_cmd, q_des, ok, reason, SATURATION[mask], fault, ""))
+
+    def prepared(self, params: InnerLoopParams, R: np.ndarray) -> np.ndarray:
+        """inner_kernel's buffer for these params and reference rotation (read-only to the caller)."""
+        return self._arrays(params, R)
+
+    @staticmethod
+    def state_vector(state: InnerLoopState) -> np.ndarray:
+        """inner_kernel's state vector of `state` (read-only to the caller)."""
+        return _state_array(state, state.q_hold is not None)
+
+    @staticmethod
+    def adopt(state: InnerLoopState, vector: np.ndarray) -> InnerLoopState:
+        """The state after steps made outside `step` (the core backend's compiled steps,
+        vuf_bringup.core_kernel) from `state`, each with its IK solved at once and no PID flag,
+        the last leaving the kernel's state `vector`: what `step` returns after them."""
+        v = vector.tolist()
+        pid_state = pid.PIDState(tuple(v[K.S_INTEGRAL:K.S_INTEGRAL + N_JOINTS]),
+                                 tuple(v[K.S_PID_QDES:K.S_PID_QDES + N_JOINTS]),
+                                 tuple(v[K.S_TAU_G:K.S_TAU_G + N_JOINTS]), tuple(v[K.S_TAU:K.S_TAU + N_JOINTS]))
+        return _stepped_state(state, pid_state, tuple(v[K.S_QDES:K.S_QDES + N_JOINTS]), True, K.IK_OK, vector)
 
     def hold(self, state: InnerLoopState, inputs: InnerLoopInputs, params: InnerLoopParams, dt: float,
              why: str) -> Tuple[InnerLoopState, InnerLoopOutput]:

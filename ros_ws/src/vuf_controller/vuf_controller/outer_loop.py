@@ -66,6 +66,11 @@ _FT_NAMES = ("f_measured", "ft_zeroing", "ft_zeroings",
              *(name for a in _FT_AXES for name in (f"ft_bias_{a}", f"ft_weight_{a}")))
 
 
+# the labels of a stepped sample's values, in the order `step` builds them (the strategy's
+# output, then the stage's, then the F/T ones): the core backend's compiled steps build them so
+STEP_VALUE_NAMES = (*strategies.VALUE_NAMES, "t", "strategy_id", "stale", "dropped", *_FT_NAMES)
+
+
 def _ft_values(out: ft.FtOutput, f_measured: float, zeroings: int) -> Dict[str, float]:
     """The F/T labels of /impedance/state from one compensation step."""
     b, w = out.bias.tolist(), out.weight.tolist()
@@ -153,16 +158,34 @@ class ImpedanceStage:
             self.state, out = strategies.step(self.state, inputs, self.params, dt)
         except (ArithmeticError, ValueError):  # a corrupted state (ftsmc's table lookup raises on NaN)
             return self._numerical_fault(t)
-        values = out.values()
-        strategy_id = STRATEGY_IDS.get(out.strategy, STRATEGY_IDS[self.params.strategy])
-        values.update(t=t, strategy_id=float(strategy_id), stale=0.0, dropped=float(guard.dropped), **self._ft_values)
-        if reason:
-            values["input_ok"] = 0.0
+        values = self._strategy_values(t, out, reason)
         limit = self.params.delta_x_limit
         if not math.isfinite(sum(values.values())) or not -limit <= values["delta_x"] <= limit:
             return self._numerical_fault(t)
         self.values = values
         return values
+
+    def _strategy_values(self, t: float, out: strategies.ControllerOutput, reason: str) -> Dict[str, float]:
+        values = out.values()
+        strategy_id = STRATEGY_IDS.get(out.strategy, STRATEGY_IDS[self.params.strategy])
+        values.update(t=t, strategy_id=float(strategy_id), stale=0.0, dropped=float(self.guard.dropped),
+                      **self._ft_values)
+        if reason:
+            values["input_ok"] = 0.0
+        return values
+
+    def adopt(self, t: float, f: float, f_measured: float, ft_out: ft.FtOutput, state: strategies.ControllerState,
+              out: strategies.ControllerOutput) -> None:
+        """What `step` leaves after a good sample at sim time t (compensated force f, measured
+        f_measured; F/T not zeroing) that passed every check, when that sample (and the ones
+        before it) was stepped outside this object: the core backend's compiled steps
+        (vuf_bringup.core_kernel), which hand back only while nothing but that happens."""
+        self.ft_event = ""
+        self._ft_values = _ft_values(ft_out, f_measured, self.ft_state.zeroings)
+        # what supervise returns for a good sample below f_max and f_rate_max, no fault, not stale
+        self.guard = replace(self.guard, f_held=f, t_good=t, t_seen=t)
+        self.state = state
+        self.values = self._strategy_values(t, out, "")
 
     def drop(self, reason: str) -> None:
         """A sample that could not even be read (no stamp): counted and reported, never used."""

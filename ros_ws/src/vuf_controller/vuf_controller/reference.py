@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields
 from typing import Tuple
 
 import numpy as np
+from vuf_msgs_py.jit import kernel
 
 from vuf_description.model import (PRECONTACT_GAP, START_Y, START_Z, TOOL_ROTATION,
                                start_tool_position)
@@ -64,6 +65,20 @@ class ReferenceParams:
         return self.length / self.speed if self.speed > 0.0 else math.inf
 
 
+@kernel
+def reference_position(t, x_start, y_start, z_start, speed, length, t_end, p):
+    """x_r(t) into p (3,): at the start point up to t = 0, along +y at `speed`, at the end of
+    the path from `t_end` (ReferenceParams.t_end) on; True while it moves."""
+    p[0], p[2] = x_start, z_start
+    if t <= 0.0:
+        p[1] = y_start
+    elif t >= t_end:
+        p[1] = y_start + length
+    else:
+        p[1] = y_start + speed * t
+    return t > 0.0 and t < t_end
+
+
 def reference_pose(t: float, params: ReferenceParams) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x_r(t): tool position p (3,), rotation R (3, 3, read-only) and velocity v (3,).
 
@@ -71,12 +86,10 @@ def reference_pose(t: float, params: ReferenceParams) -> Tuple[np.ndarray, np.nd
     """
     if not math.isfinite(t):
         raise ValueError(f"reference_pose: t={t!r} must be finite")
-    if t <= 0.0:
-        return np.array([params.x_start, params.y_start, params.z_start]), _R, np.zeros(3)
-    if t >= params.t_end:
-        return np.array([params.x_start, params.y_start + params.length, params.z_start]), _R, np.zeros(3)
-    return (np.array([params.x_start, params.y_start + params.speed * t, params.z_start]), _R,
-            np.array([0.0, params.speed, 0.0]))
+    p = np.empty(3)
+    moving = reference_position(float(t), float(params.x_start), float(params.y_start), float(params.z_start),
+                                float(params.speed), float(params.length), float(params.t_end), p)
+    return p, _R, np.array([0.0, params.speed, 0.0]) if moving else np.zeros(3)
 
 
 def commanded_pose(t: float, delta_x: float, params: ReferenceParams

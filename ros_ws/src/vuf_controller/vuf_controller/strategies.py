@@ -181,7 +181,7 @@ _OutputView = _view_class(ControllerOutput, ck.NS)
 _NEW = object.__new__
 _EMPTY = np.empty
 _KERNEL = ck.step_kernel
-_VALUE_NAMES = ck.OUTPUT_FIELDS[:-1]
+VALUE_NAMES = _VALUE_NAMES = ck.OUTPUT_FIELDS[:-1]  # ControllerOutput.values()' labels, in order
 
 
 def _values(self) -> Dict[str, float]:
@@ -235,6 +235,33 @@ def prepare(params: ControllerParams) -> None:
     _params = params
 
 
+def prepared_table(params: ControllerParams) -> np.ndarray:
+    """The kernel's table for `params` (prepared first if they are new): what `step` passes it."""
+    if params is not _params:
+        prepare(params)
+    return _tab
+
+
+def state_buffer(state: ControllerState) -> np.ndarray:
+    """The kernel's `prev` buffer of a state (read-only to the caller)."""
+    try:
+        return state._buf
+    except AttributeError:
+        return _pack_state(state)
+
+
+def stepped(state: ControllerState, buf: np.ndarray, keep: bool) -> Tuple[ControllerState, ControllerOutput]:
+    """(state, output) of a step the kernel made into `buf` from `state`'s buffer: `step`'s,
+    and the core backend's compiled steps' (vuf_bringup.core_kernel) when they hand back."""
+    out = _NEW(_OutputView)
+    out._buf = buf
+    if keep:
+        return state, out
+    new = _NEW(_StateView)
+    new._buf = buf
+    return new, out
+
+
 def step(state: ControllerState, inputs: ControllerInputs, params: ControllerParams,
          dt: float) -> Tuple[ControllerState, ControllerOutput]:
     """One control period of the selected strategy (see module docstring)."""
@@ -249,10 +276,4 @@ def step(state: ControllerState, inputs: ControllerInputs, params: ControllerPar
         f_r = params.f_r
     buf = _EMPTY(ck.NBUF)
     keep = _KERNEL(prev, buf, _tab, inputs.f, f_r, inputs.f_r_dot, inputs.x_tool, dt)
-    out = _NEW(_OutputView)
-    out._buf = buf
-    if keep:
-        return state, out
-    new = _NEW(_StateView)
-    new._buf = buf
-    return new, out
+    return stepped(state, buf, keep)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from typing import Mapping, Sequence, Tuple
 
+import numpy as np
+
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternion, Vector3, Vector3Stamped,
@@ -72,41 +74,20 @@ def wrench(t_ns: int, force: Sequence[float], torque: Sequence[float] = (0.0, 0.
 
 
 def quaternion_from_matrix(r) -> Tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation matrix (Shepperd's method, w >= 0)."""
-    if hasattr(r, "tolist"):  # indexing a numpy matrix nine times costs ~5 µs; one tolist ~0.3
-        r = r.tolist()
-    m00, m01, m02 = float(r[0][0]), float(r[0][1]), float(r[0][2])
-    m10, m11, m12 = float(r[1][0]), float(r[1][1]), float(r[1][2])
-    m20, m21, m22 = float(r[2][0]), float(r[2][1]), float(r[2][2])
-    trace = m00 + m11 + m22
-    if trace > 0.0:
-        s = 2.0 * math.sqrt(trace + 1.0)
-        w, x, y, z = 0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s
-    elif m00 > m11 and m00 > m22:
-        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
-        w, x, y, z = (m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s
-    elif m11 > m22:
-        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
-        w, x, y, z = (m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
-        w, x, y, z = (m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s
-    if w < 0.0:
-        x, y, z, w = -x, -y, -z, -w
-    return x, y, z, w
+    """(x, y, z, w) of a rotation matrix (3, 3) (Shepperd's method, w >= 0: `quaternion.from_matrix`)."""
+    from .quaternion import from_matrix  # numba is loaded by the callers that convert, not by every reader
+    return from_matrix(np.asarray(r, dtype=float).reshape(3, 3))
 
 
 def matrix_from_quaternion(q: Sequence[float]) -> "list":
     """The rotation matrix (3 rows) of a quaternion (x, y, z, w), normalised first (a message's
     quaternion is unit only to its float precision); ValueError for a zero or non-finite one."""
+    from .quaternion import to_matrix
     x, y, z, w = (float(v) for v in q)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not (math.isfinite(n) and n > 1e-9):
-        raise ValueError(f"quaternion {list(q)} has no rotation (norm {n!r})")
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return [[1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]]
+    out = np.empty((3, 3))
+    if not to_matrix(x, y, z, w, out):
+        raise ValueError(f"quaternion {list(q)} has no rotation (norm {math.sqrt(x * x + y * y + z * z + w * w)!r})")
+    return out.tolist()
 
 
 def pose(t_ns: int, position: Sequence[float], rotation) -> object:
