@@ -1,5 +1,7 @@
-"""Real-time factor of a 25 s scenario: the core backend (target >= 20) and the node graph in
-lockstep (target >= 2, issue 14), measured in one run so the ratio is meaningful. One JSON line.
+"""Real-time factor of a 25 s scenario: the core backend (target >= 20; set-up included, in a
+fresh process as `vuf run` does; then the same through the stage objects alone, without the
+compiled stretches) and the node graph in lockstep (target >= 2, issue 14), measured in one run
+so the ratios are meaningful. One JSON line.
 
     python bench/bench_loop_rtf.py [--scenario incline] [--strategy vuf_mraic] [--duration 25]
 """
@@ -31,6 +33,12 @@ def main() -> None:
         out["core_wall_s"] = round(time.monotonic() - start, 3)
         out["core_rtf"] = round(args.duration / out["core_wall_s"], 3)
         out["core_us_per_step"] = round(out["core_wall_s"] / core.steps * 1e6, 1)
+        out["core_fused_steps"] = core.fused_steps
+        # the same run through the stage objects alone (run_core(fused=False)): the stretches' gain
+        start = time.monotonic()
+        run_core(sc, Path(tmp) / "objects", fused=False)
+        out["core_objects_wall_s"] = round(time.monotonic() - start, 3)
+        out["core_objects_rtf"] = round(args.duration / out["core_objects_wall_s"], 3)
         if not args.skip_ros:
             result = GraphRun(sc, Path(tmp) / "ros").run()
             out["ros_wall_s"] = round(result.wall_time_s, 3)  # includes start-up and drain
