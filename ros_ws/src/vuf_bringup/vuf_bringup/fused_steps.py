@@ -27,7 +27,7 @@ from vuf_controller.ft_compensation import FtOutput
 from vuf_controller.inner_loop import InnerLoop, InnerLoopParams, InnerLoopState
 from vuf_controller.outer_loop import STEP_VALUE_NAMES, ImpedanceStage
 from vuf_controller.reference import reference_pose
-from vuf_msgs_py import quaternion
+from vuf_msgs_py import messages, quaternion
 from vuf_msgs_py.state_layout import IMPEDANCE_STATE_LABELS, STRATEGY_IDS
 
 from . import core_kernel as K
@@ -55,7 +55,7 @@ class FusedSteps:
         self.ref = np.array([r.x_start, r.y_start, r.z_start, r.speed, r.length, r.t_end], dtype=float)
         self.R_ref = reference_pose(0.0, r)[1]
         self.quat_ref = np.array(quaternion.from_matrix(self.R_ref))
-        self.stretches = 0  # how many ran, and the steps they took (the run's counts)
+        self.stretches = 0  # how many ran, and the steps they took
         self.fused = 0
 
     def ready(self, inner_state: InnerLoopState) -> bool:
@@ -107,14 +107,15 @@ class FusedSteps:
         command = rows[count - 1, K.ROW_TAU:K.ROW_TAU + 6].copy()  # as arm_sim decodes it: its own float64 copy
         stamps = [(k0 + i) * sim.period_ns for i in range(count)]
         self.steps.commit(stamps[:-1] if why == K.TRIPPED else stamps)
-        # the objects, as their own steps would have left them
+        # the objects, as their own steps would have left them (Python numbers, as the kernels return them)
+        v = g.tolist()
         new_state, new_out = plant.stepped(
-            g[K.G_T], state.sensor, True, outs[count - 1], int(g[K.G_N]), bool(g[K.G_VALID]), int(g[K.G_TRIP]),
-            g[K.G_TRIP_F], bool(g[K.G_BRAKED]), g[K.G_F_TRUE], g[K.G_X_E], bool(g[K.G_INSIDE]), guard)
-        row = int(g[K.G_STATE_ROW])
+            v[K.G_T], state.sensor, True, outs[count - 1], int(v[K.G_N]), bool(v[K.G_VALID]), int(v[K.G_TRIP]),
+            v[K.G_TRIP_F], bool(v[K.G_BRAKED]), v[K.G_F_TRUE], v[K.G_X_E], bool(v[K.G_INSIDE]), guard)
+        row = int(v[K.G_STATE_ROW])
         c_state = stage.state if row < 0 else strategies.stepped(stage.state, bufs[row], False)[0]
         c_out = strategies.stepped(stage.state, bufs[count - 1], True)[1]
-        stage.adopt(stamps[-1] / 1e9, g[K.G_F], g[K.G_F_MEASURED],
+        stage.adopt(messages.seconds(stamps[-1]), v[K.G_F], v[K.G_F_MEASURED],
                     FtOutput(frames[2].copy(), frames[3].copy(), frames[4].copy(), False, ""), c_state, c_out)
         stops = sim.stop.count
         sim.adopt(new_state, new_out, count, command)
