@@ -2,8 +2,8 @@
 objects stepped one by one record: every message of the bag in the same file order, at the same
 log time, with the same bytes (diagnostics and the URDF compared decoded: rclpy leaves its
 alignment gaps unwritten), over the events the stretches hand back to the objects (zeroing,
-faults and their retract, protective-stop trips, a noisy sensor, no tool pose) and over a sweep
-of surfaces and strategies."""
+faults and their retract, protective-stop trips, no tool pose), real sensors (noise, filter,
+bias, drift: their draws) and a sweep of surfaces and strategies."""
 from pathlib import Path
 
 import pytest
@@ -121,7 +121,22 @@ def test_a_protective_stop_equals(tmp_path, endings):
     assert core_kernel.TRIPPED in endings
 
 
-def test_a_noisy_sensor_runs_through_the_objects(tmp_path):
-    # its noise comes from numpy's generators each step: no stretch, the same bag
-    fused, _ = _runs(tmp_path, "incline", "vuf_mraic", ["sensor.noise_std=0.05"], duration=0.5)
-    assert fused.fused_steps == 0
+@pytest.mark.parametrize("sensor", [["sensor.noise_std=0.05"],
+                                    ["sensor.noise_std=0.2", "sensor.cutoff_hz=30.0", "sensor.bias=[0.5, 0, 0, 0, 0, 0]"],
+                                    ["sensor.drift_walk=[0.01, 0.01, 0.01, 0, 0, 0]", "sensor.drift_rate=[0.001, 0, 0, 0, 0, 0]",
+                                     "sensor.seed=7"]],
+                         ids=["noise", "noise filtered and biased", "drift"])
+def test_a_real_sensor_equals(sensor, tmp_path, endings):
+    # its draws are made a stretch at once and the generators set back after a stretch that
+    # stopped early (here: the diagnostics and batch ends, and any event)
+    fused, _ = _runs(tmp_path, "incline", "vuf_mraic", sensor, duration=1.5)
+    assert fused.fused_steps > 0.8 * fused.steps
+    assert core_kernel.LIMIT in endings
+
+
+def test_a_sensor_whose_stretch_stops_early_equals(tmp_path, endings):
+    # noise on a stiff surface pressed hard: a stretch ends at an event mid-way, its unused
+    # draws are given back to the generators
+    fused, _ = _runs(tmp_path, "plane", "constant", ["sensor.noise_std=0.5", "environment.k_e=30000.0",
+                                                     "task.f_r=45.0", "controller.d=5.0"], duration=2.0)
+    assert core_kernel.EVENT in endings and fused.fused_steps > 0

@@ -245,17 +245,19 @@ def _measured(params: SensorParams, filtered: np.ndarray, drift: np.ndarray, rot
     return out
 
 
-def draws(state: SensorState, params: SensorParams) -> np.ndarray:
+def draws(state: SensorState, params: SensorParams, samples: Optional[int] = None) -> np.ndarray:
     """(noise (3), walk (6)) for the next sample, drawn from the state's generators as the
-    sensor needs them (NO_DRAWS when it needs none)."""
+    sensor needs them (NO_DRAWS when it needs none); `samples`: the next that many at once,
+    (samples, 9), the same numbers as that many calls (numpy's generators draw element by element)."""
     _bias, _rate, _walk, _drifting, walking = params.arrays
+    shape = (9,) if samples is None else (samples, 9)
     if params.noise_std <= 0.0 and not walking:
-        return NO_DRAWS
-    out = np.zeros(9)
+        return NO_DRAWS if samples is None else np.zeros(shape)
+    out = np.zeros(shape)
     if params.noise_std > 0.0:
-        out[:3] = state.rng.normal(0.0, params.noise_std, 3)
+        out[..., :3] = state.rng.normal(0.0, params.noise_std, out[..., :3].shape)
     if walking:
-        out[3:] = state.drift_rng.standard_normal(6)
+        out[..., 3:] = state.drift_rng.standard_normal(out[..., 3:].shape)
     return out
 
 

@@ -26,7 +26,8 @@ import numpy as np
 from vuf_msgs_py.jit import kernel
 from vuf_msgs_py.quaternion import from_matrix, to_matrix
 
-from vuf_arm_sim.plant_kernels import NO_TRIP, O_P, O_Q, O_QD, O_R, O_TAU, O_TRUE, O_WRENCH, plant_step
+from vuf_arm_sim.plant_kernels import (NO_TRIP, O_DRIFT, O_FILTERED, O_P, O_Q, O_QD, O_R, O_SENSOR_IN, O_TAU, O_TRUE,
+                                       O_WRENCH, plant_step)
 from vuf_controller.controller_kernel import NS, O_STRATEGY, step_kernel
 from vuf_controller.ft_compensation import compensate
 from vuf_controller.inner_kernel import BAD_DT, BAD_Q, BAD_QDES, BAD_TAU_G, IK_CLAMPED, IK_FIRST_FAILED, IK_OK, \
@@ -50,13 +51,15 @@ _IK_EVENTS = IK_FIRST_FAILED | IK_CLAMPED | BAD_Q | BAD_QDES | BAD_TAU_G | BAD_D
 
 
 @kernel
-def run_steps(m, k0, period_ns, dt, pK, pwork, known, cur0, outs, c, bias, com, known_ids, prev0, bufs, tab,
-              perm, ref, ibuf, ivec0, ivecs, quat_ref, rows, frames, g):
+def run_steps(m, k0, period_ns, dt, pK, pwork, known, cur0, sensed, filtered0, draws, outs, c, bias, com,
+              known_ids, prev0, bufs, tab, perm, ref, ibuf, ivec0, ivecs, quat_ref, rows, frames, g):
     """Up to m steps from step k0 (sim time k·period_ns): (steps committed, LIMIT / EVENT /
     TRIPPED). cur0: the present plant output in plant_kernels' O_* slots (q, q̇, wrenches, pose,
-    applied τ); outs[i], bufs[i], ivecs[i], rows[i]: step i's plant output, controller buffer,
-    inner-loop state vector and recorded row; frames: the last committed sample's F/T frames;
-    g: the G_* scalars, updated to the last committed step."""
+    applied τ; a sensed sensor's filter and drift in O_FILTERED, O_DRIFT); sensed: not the ideal
+    sensor (`filtered0`: its filter has a state; draws[i]: step i's noise and walk, plant.py's
+    `ft_sensor.draws`); outs[i], bufs[i], ivecs[i], rows[i]: step i's plant output, controller
+    buffer, inner-loop state vector and recorded row; frames: the last committed sample's F/T
+    frames; g: the G_* scalars, updated to the last committed step."""
     Rc = np.empty((3, 3))
     fr = np.empty((5, 6))
     V = np.empty(N_VALUES)
@@ -117,10 +120,17 @@ def run_steps(m, k0, period_ns, dt, pK, pwork, known, cur0, outs, c, bias, com, 
         g[G_T_GOOD], g[G_HAS_T_GOOD], g[G_F_HELD], g[G_F], g[G_F_MEASURED] = t, 1.0, f, f, w[0]
         if not keep:
             g[G_STATE_ROW] = i
-        # arm_sim
+        # arm_sim (Plant.step: the sensor's memory and this step's draws in)
+        has_filtered = False
+        if sensed:
+            has_filtered = filtered0 or i > 0
+            if has_filtered:
+                outs[i, O_SENSOR_IN:O_SENSOR_IN + 6] = cur[O_FILTERED:O_FILTERED + 6]
+            outs[i, O_SENSOR_IN + 6:O_SENSOR_IN + 12] = cur[O_DRIFT:O_DRIFT + 6]
+            outs[i, O_SENSOR_IN + 12:O_SENSOR_IN + 21] = draws[i]
         n, valid, trip, trip_f, braked, f_true, x_e, inside = plant_step(
-            pK, pwork, cur[O_Q:O_Q + 6], cur[O_QD:O_QD + 6], tau, g[G_T], dt, True, False, False, known or i > 0,
-            outs[i])
+            pK, pwork, cur[O_Q:O_Q + 6], cur[O_QD:O_QD + 6], tau, g[G_T], dt, True, False, has_filtered,
+            known or i > 0, outs[i])
         g[G_T] = g[G_T] + dt
         g[G_X_E], g[G_N], g[G_VALID], g[G_TRIP], g[G_TRIP_F] = x_e, n, valid, trip, trip_f
         g[G_BRAKED], g[G_F_TRUE], g[G_INSIDE] = braked, f_true, inside

@@ -5,8 +5,9 @@ run_core alternates: a stretch of ordinary steps here, then one step through the
 (`ArmSimulation`, `ImpedanceStage`, `InnerLoop`): the step a stretch stopped before (an event
 the objects must decide), a diagnostics step, or the first of the next batch. A stretch starts
 only in the state where the objects would make no decision of their own over its steps (no
-fault latched, no retract, not stale, not zeroing, not holding, no protective stop, an ideal
-sensor: a noisy one draws from numpy's generators each step); it ends before any step that is
+fault latched, no retract, not stale, not zeroing, not holding, no protective stop; a noisy
+sensor's draws are made for the whole stretch at once and its generators set back to where the
+steps it ran leave them); it ends before any step that is
 not ordinary (core_kernel says which) and hands the objects exactly the state their own steps
 would have left (tests/vuf_bringup/test_fused_steps.py: the bags equal message for message,
 bytes and log times, faults, trips, zeroing, noisy sensors and a stiffness sweep included).
@@ -19,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from vuf_arm_sim import plant_kernels as pk
+from vuf_arm_sim import sensor as ft_sensor
 from vuf_arm_sim.simulation import ArmSimulation
 from vuf_controller import controller_kernel as ck
 from vuf_controller import inner_kernel
@@ -32,6 +34,9 @@ from vuf_msgs_py.state_layout import IMPEDANCE_STATE_LABELS, STRATEGY_IDS
 
 from . import core_kernel as K
 from .step_batch import StepBatch
+
+
+_NO_DRAWS = np.zeros((0, 9))  # the ideal sensor draws nothing
 
 
 class FusedSteps:
@@ -61,8 +66,7 @@ class FusedSteps:
     def ready(self, inner_state: InnerLoopState) -> bool:
         """Whether the objects would decide nothing of their own over ordinary steps from here."""
         sim, stage, guard = self.sim, self.stage, self.stage.guard
-        return (sim.plant_params.sensor.ideal and not sim.stop.engaged and sim.state.sensor is not None
-                and not guard.fault and guard.retract is None and not guard.stale
+        return (not sim.stop.engaged and sim.state.sensor is not None and not guard.fault and guard.retract is None and not guard.stale
                 and not stage.ft_state.pending and inner_state.q_hold is None)
 
     def stretch(self, inner_state: InnerLoopState) -> InnerLoopState:
@@ -89,6 +93,16 @@ class FusedSteps:
         cur0[pk.O_WRENCH:pk.O_WRENCH + 6], cur0[pk.O_TRUE:pk.O_TRUE + 6] = out.wrench, out.wrench_true
         cur0[pk.O_P:pk.O_P + 3], cur0[pk.O_R:pk.O_R + 9] = out.tool_position, out.tool_rotation.ravel()
         cur0[pk.O_TAU:pk.O_TAU + 6] = out.tau
+        sensor, sensor_params = state.sensor, sim.plant_params.sensor
+        sensed, filtered0 = not sensor_params.ideal, sensor.filtered is not None
+        draws, rewind = _NO_DRAWS, None
+        if sensed:
+            if filtered0:
+                cur0[pk.O_FILTERED:pk.O_FILTERED + 6] = sensor.filtered
+            cur0[pk.O_DRIFT:pk.O_DRIFT + 6] = sensor.drift
+            # the stretch's draws at once; the generators go back to where the steps it ran leave them
+            rewind = (sensor.rng.bit_generator.state, sensor.drift_rng.bit_generator.state)
+            draws = ft_sensor.draws(sensor, sensor_params, m)
         g = np.zeros(K.G_SIZE)
         g[K.G_T], g[K.G_X_E], g[K.G_STATE_ROW] = state.t, out.x_e, -1.0
         if stage.guard.t_good is not None:
@@ -98,9 +112,12 @@ class FusedSteps:
         outs, bufs = np.empty((m, pk.O_SIZE)), np.empty((m, ck.NBUF))
         ivecs, frames = np.empty((m, inner_kernel.N_STATE)), np.empty((5, 6))
         rows = self.steps.free_rows()
-        count, why = K.run_steps(m, k0, sim.period_ns, sim.sim_params.dt, pK, pwork, known, cur0, outs, c,
-                                 stage.ft_state.bias, ftp.com, self.known_ids, prev0, bufs, tab, self.perm,
-                                 self.ref, ibuf, ivec0, ivecs, self.quat_ref, rows, frames, g)
+        count, why = K.run_steps(m, k0, sim.period_ns, sim.sim_params.dt, pK, pwork, known, cur0, sensed, filtered0,
+                                 draws, outs, c, stage.ft_state.bias, ftp.com, self.known_ids, prev0, bufs, tab,
+                                 self.perm, self.ref, ibuf, ivec0, ivecs, self.quat_ref, rows, frames, g)
+        if rewind is not None and count < m:
+            sensor.rng.bit_generator.state, sensor.drift_rng.bit_generator.state = rewind
+            ft_sensor.draws(sensor, sensor_params, count)
         if count == 0:
             return inner_state
         self.stretches, self.fused = self.stretches + 1, self.fused + count
@@ -110,7 +127,7 @@ class FusedSteps:
         # the objects, as their own steps would have left them (Python numbers, as the kernels return them)
         v = g.tolist()
         new_state, new_out = plant.stepped(
-            v[K.G_T], state.sensor, True, outs[count - 1], int(v[K.G_N]), bool(v[K.G_VALID]), int(v[K.G_TRIP]),
+            v[K.G_T], sensor, not sensed, outs[count - 1], int(v[K.G_N]), bool(v[K.G_VALID]), int(v[K.G_TRIP]),
             v[K.G_TRIP_F], bool(v[K.G_BRAKED]), v[K.G_F_TRUE], v[K.G_X_E], bool(v[K.G_INSIDE]), guard)
         row = int(v[K.G_STATE_ROW])
         c_state = stage.state if row < 0 else strategies.stepped(stage.state, bufs[row], False)[0]
