@@ -95,7 +95,7 @@ def kernel_alone(params: ControllerParams, inputs, outputs):
     for i in range(1, len(inputs)):
         prev, f = outputs[i - 1]._buf, inputs[i].f
         t0 = clock()
-        kernel(prev, buf, tab, f, params.f_r, 0.0, DT)
+        kernel(prev, buf, tab, f, params.f_r, 0.0, inputs[i].x_tool, DT)
         times.append(clock() - t0)
     return times
 
