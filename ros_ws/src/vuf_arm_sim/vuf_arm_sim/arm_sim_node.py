@@ -66,6 +66,7 @@ class ArmSimNode(Node):
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.params.listeners.append(self._on_params)
         self.sim = ArmSimulation(self._plant_params(), self.params[""])
+        messages.load_kernels()  # /ee_pose's quaternion: loaded now, not in the first period
         self.finished = False
         # Publishers (critical path first: the wrench, its tool pose and the joint states start the chain)
         self.pub_wrench = self._publisher(WrenchStamped, topics.WRENCH)

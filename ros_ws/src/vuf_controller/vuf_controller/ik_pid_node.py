@@ -95,6 +95,7 @@ class IkPidNode(Node):
         self.diag_gate = safety.DiagnosticsGate()
         self.conditions = {}  # name -> (level, text, sim time last seen)
         load_kernels()  # before anything is advertised: ~1 s, or the compile after install
+        messages.load_kernels()  # /reference_pose's quaternion, likewise
         # Publishers
         self.pub_torque = self.create_publisher(JointState, topics.TORQUE_CMD, qos_for(topics.TORQUE_CMD))
         self.pub_reference = self.create_publisher(PoseStamped, topics.REFERENCE_POSE, qos_for(topics.REFERENCE_POSE))

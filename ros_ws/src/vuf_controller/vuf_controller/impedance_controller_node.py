@@ -70,6 +70,7 @@ class ImpedanceControllerNode(Node):
         self.params = ParameterBinding(self, PARAMETER_GROUPS)
         self.params.listeners.append(self._on_params)
         self.stage = ImpedanceStage(self.params["controller"], self.params["safety"], self.params["ft"])
+        messages.load_kernels()  # /ee_pose's rotation: loaded now, not at the first sample
         self.pending = []  # samples not answered yet: before the gate opened, or waiting for their pose
         # stamp -> (tool rotation, tool x), waiting for the wrench of that stamp
         self.poses: Dict[int, Tuple[np.ndarray, float]] = {}

@@ -90,6 +90,18 @@ def matrix_from_quaternion(q: Sequence[float]) -> "list":
     return out.tolist()
 
 
+def load_kernels() -> None:
+    """Load the quaternion kernels now (a few ms each from numba's cache; the compile after
+    install), for a matrix of either kind a node converts (its own, and a read-only constant such
+    as the reference rotation): a node calls it before it advertises, not in its first period."""
+    from .quaternion import from_matrix, to_matrix
+    eye = np.eye(3)
+    from_matrix(eye)
+    eye.flags.writeable = False
+    from_matrix(eye)
+    to_matrix(0.0, 0.0, 0.0, 1.0, np.empty((3, 3)))
+
+
 def pose(t_ns: int, position: Sequence[float], rotation) -> object:
 
     x, y, z, w = quaternion_from_matrix(rotation)
