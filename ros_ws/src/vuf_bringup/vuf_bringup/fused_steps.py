@@ -66,78 +66,101 @@ class FusedSteps:
     def ready(self, inner_state: InnerLoopState) -> bool:
         """Whether the objects would decide nothing of their own over ordinary steps from here."""
         sim, stage, guard = self.sim, self.stage, self.stage.guard
-        return (not sim.stop.engaged and sim.state.sensor is not None and not guard.fault and guard.retract is None and not guard.stale
-                and not stage.ft_state.pending and inner_state.q_hold is None)
+        return (not sim.stop.engaged and sim.state.sensor is not None and not guard.fault
+                and guard.retract is None and not guard.stale and not stage.ft_state.pending
+                and inner_state.q_hold is None)
 
     def stretch(self, inner_state: InnerLoopState) -> InnerLoopState:
         """Run the ordinary steps from sim.k up to (not including) the next diagnostics step, the
         batch's end or the run's end; hand the state back; the new inner-loop state."""
-        sim, k0 = self.sim, self.sim.k
+        sim, stage, k0 = self.sim, self.stage, self.sim.k
         m = min(self.total - k0, len(self.steps.free_rows()), -k0 % self.diag_every)
         if m <= 0 or not self.ready(inner_state):
             return inner_state
-        stage, plant = self.stage, sim.plant
-        sp, params, ftp = stage.safety_params, stage.params, stage.ft_params
-        c = np.zeros(K.C_SIZE)
-        c[K.C_F_PLAUSIBLE], c[K.C_F_MAX], c[K.C_F_RATE_MAX] = sp.f_plausible, sp.f_max, sp.f_rate_max
-        c[K.C_X_LIMIT], c[K.C_F_R], c[K.C_TOOL_POSE] = params.delta_x_limit, params.f_r, ftp.tool_pose
-        c[K.C_MG], c[K.C_ZEROINGS] = ftp.tool_mass * ftp.gravity, stage.ft_state.zeroings
-        c[K.C_DEFAULT_SID], c[K.C_DROPPED] = STRATEGY_IDS[params.strategy], stage.guard.dropped
-        tab = strategies.prepared_table(params)
-        prev0 = strategies.state_buffer(stage.state)
-        guard, state, out = sim.guard, sim.state, sim.output
-        pK = plant.constants(sim.plant_params, guard)
-        pwork, known = plant.workspace(state.q)
-        cur0 = np.zeros(pk.O_SIZE)
-        cur0[pk.O_Q:pk.O_Q + 6], cur0[pk.O_QD:pk.O_QD + 6] = state.q, state.qd
-        cur0[pk.O_WRENCH:pk.O_WRENCH + 6], cur0[pk.O_TRUE:pk.O_TRUE + 6] = out.wrench, out.wrench_true
-        cur0[pk.O_P:pk.O_P + 3], cur0[pk.O_R:pk.O_R + 9] = out.tool_position, out.tool_rotation.ravel()
-        cur0[pk.O_TAU:pk.O_TAU + 6] = out.tau
-        sensor, sensor_params = state.sensor, sim.plant_params.sensor
-        sensed, filtered0 = not sensor_params.ideal, sensor.filtered is not None
-        draws, rewind = _NO_DRAWS, None
-        if sensed:
-            if filtered0:
-                cur0[pk.O_FILTERED:pk.O_FILTERED + 6] = sensor.filtered
-            cur0[pk.O_DRIFT:pk.O_DRIFT + 6] = sensor.drift
-            # the stretch's draws at once; the generators go back to where the steps it ran leave them
-            rewind = (sensor.rng.bit_generator.state, sensor.drift_rng.bit_generator.state)
-            draws = ft_sensor.draws(sensor, sensor_params, m)
-        g = np.zeros(K.G_SIZE)
-        g[K.G_T], g[K.G_X_E], g[K.G_STATE_ROW] = state.t, out.x_e, -1.0
-        if stage.guard.t_good is not None:
-            g[K.G_T_GOOD], g[K.G_HAS_T_GOOD], g[K.G_F_HELD] = stage.guard.t_good, 1.0, stage.guard.f_held
-        ibuf = self.inner.prepared(self.inner_params, self.R_ref)
-        ivec0 = InnerLoop.state_vector(inner_state)
+        guard = sim.guard
+        pK, pwork, known, cur0 = self._plant_inputs(guard)
+        sensed, filtered0, draws, rewind = self._sensor_inputs(cur0, m)
         outs, bufs = np.empty((m, pk.O_SIZE)), np.empty((m, ck.NBUF))
-        ivecs, frames = np.empty((m, inner_kernel.N_STATE)), np.empty((5, 6))
+        ivecs, frames, g = np.empty((m, inner_kernel.N_STATE)), np.empty((5, 6)), self._carried()
         rows = self.steps.free_rows()
         count, why = K.run_steps(m, k0, sim.period_ns, sim.sim_params.dt, pK, pwork, known, cur0, sensed, filtered0,
-                                 draws, outs, c, stage.ft_state.bias, ftp.com, self.known_ids, prev0, bufs, tab,
-                                 self.perm, self.ref, ibuf, ivec0, ivecs, self.quat_ref, rows, frames, g)
-        if rewind is not None and count < m:
+                                 draws, outs, self._controller_constants(), stage.ft_state.bias, stage.ft_params.com,
+                                 self.known_ids, strategies.state_buffer(stage.state), bufs,
+                                 strategies.prepared_table(stage.params), self.perm, self.ref,
+                                 self.inner.prepared(self.inner_params, self.R_ref), InnerLoop.state_vector(inner_state),
+                                 ivecs, self.quat_ref, rows, frames, g)
+        if rewind is not None and count < m:  # the generators go back to where the steps it ran leave them
+            sensor = sim.state.sensor
             sensor.rng.bit_generator.state, sensor.drift_rng.bit_generator.state = rewind
-            ft_sensor.draws(sensor, sensor_params, count)
+            ft_sensor.draws(sensor, sim.plant_params.sensor, count)
         if count == 0:
             return inner_state
         self.stretches, self.fused = self.stretches + 1, self.fused + count
         command = rows[count - 1, K.ROW_TAU:K.ROW_TAU + 6].copy()  # as arm_sim decodes it: its own float64 copy
         stamps = [(k0 + i) * sim.period_ns for i in range(count)]
         self.steps.commit(stamps[:-1] if why == K.TRIPPED else stamps)
-        # the objects, as their own steps would have left them (Python numbers, as the kernels return them)
-        v = g.tolist()
-        new_state, new_out = plant.stepped(
-            v[K.G_T], sensor, not sensed, outs[count - 1], int(v[K.G_N]), bool(v[K.G_VALID]), int(v[K.G_TRIP]),
+        self._hand_back(g.tolist(), outs[count - 1], bufs, count, frames, stamps[-1], guard, command, not sensed)
+        if why == K.TRIPPED:
+            self.steps.commit(stamps[-1:])
+        return InnerLoop.adopt(inner_state, ivecs[count - 1])
+
+    def _controller_constants(self) -> np.ndarray:
+        stage = self.stage
+        sp, params, ftp = stage.safety_params, stage.params, stage.ft_params
+        c = np.zeros(K.C_SIZE)
+        c[K.C_F_PLAUSIBLE], c[K.C_F_MAX], c[K.C_F_RATE_MAX] = sp.f_plausible, sp.f_max, sp.f_rate_max
+        c[K.C_X_LIMIT], c[K.C_F_R], c[K.C_TOOL_POSE] = params.delta_x_limit, params.f_r, ftp.tool_pose
+        c[K.C_MG], c[K.C_ZEROINGS] = ftp.tool_mass * ftp.gravity, stage.ft_state.zeroings
+        c[K.C_DEFAULT_SID], c[K.C_DROPPED] = STRATEGY_IDS[params.strategy], stage.guard.dropped
+        return c
+
+    def _plant_inputs(self, guard):
+        """plant_step's constants and workspace, and the present output in its O_* slots."""
+        sim = self.sim
+        state, out, plant = sim.state, sim.output, sim.plant
+        pwork, known = plant.workspace(state.q)
+        cur0 = np.zeros(pk.O_SIZE)
+        cur0[pk.O_Q:pk.O_Q + 6], cur0[pk.O_QD:pk.O_QD + 6] = state.q, state.qd
+        cur0[pk.O_WRENCH:pk.O_WRENCH + 6], cur0[pk.O_TRUE:pk.O_TRUE + 6] = out.wrench, out.wrench_true
+        cur0[pk.O_P:pk.O_P + 3], cur0[pk.O_R:pk.O_R + 9] = out.tool_position, out.tool_rotation.ravel()
+        cur0[pk.O_TAU:pk.O_TAU + 6] = out.tau
+        return plant.constants(sim.plant_params, guard), pwork, known, cur0
+
+    def _sensor_inputs(self, cur0: np.ndarray, m: int):
+        """(sensed, filter has a state, the stretch's draws, the generators' states before them):
+        a real sensor's memory goes into cur0 (Plant.step's O_SENSOR_IN from it)."""
+        sensor, params = self.sim.state.sensor, self.sim.plant_params.sensor
+        if params.ideal:
+            return False, False, _NO_DRAWS, None
+        filtered0 = sensor.filtered is not None
+        if filtered0:
+            cur0[pk.O_FILTERED:pk.O_FILTERED + 6] = sensor.filtered
+        cur0[pk.O_DRIFT:pk.O_DRIFT + 6] = sensor.drift
+        rewind = (sensor.rng.bit_generator.state, sensor.drift_rng.bit_generator.state)
+        return True, filtered0, ft_sensor.draws(sensor, params, m), rewind
+
+    def _carried(self) -> np.ndarray:
+        """The G_* scalars at the stretch's start."""
+        sim, guard = self.sim, self.stage.guard
+        g = np.zeros(K.G_SIZE)
+        g[K.G_T], g[K.G_X_E], g[K.G_STATE_ROW] = sim.state.t, sim.output.x_e, -1.0
+        if guard.t_good is not None:
+            g[K.G_T_GOOD], g[K.G_HAS_T_GOOD], g[K.G_F_HELD] = guard.t_good, 1.0, guard.f_held
+        return g
+
+    def _hand_back(self, v, last_out, bufs, count, frames, t_ns, guard, command, ideal) -> None:
+        """The objects, as their own steps would have left them after the stretch's `count`
+        steps (v: the G_* scalars as Python numbers, as the kernels return them)."""
+        sim, stage = self.sim, self.stage
+        new_state, new_out = sim.plant.stepped(
+            v[K.G_T], sim.state.sensor, ideal, last_out, int(v[K.G_N]), bool(v[K.G_VALID]), int(v[K.G_TRIP]),
             v[K.G_TRIP_F], bool(v[K.G_BRAKED]), v[K.G_F_TRUE], v[K.G_X_E], bool(v[K.G_INSIDE]), guard)
         row = int(v[K.G_STATE_ROW])
         c_state = stage.state if row < 0 else strategies.stepped(stage.state, bufs[row], False)[0]
         c_out = strategies.stepped(stage.state, bufs[count - 1], True)[1]
-        stage.adopt(messages.seconds(stamps[-1]), v[K.G_F], v[K.G_F_MEASURED],
+        stage.adopt(messages.seconds(t_ns), v[K.G_F], v[K.G_F_MEASURED],
                     FtOutput(frames[2].copy(), frames[3].copy(), frames[4].copy(), False, ""), c_state, c_out)
         stops = sim.stop.count
         sim.adopt(new_state, new_out, count, command)
-        if why == K.TRIPPED:
-            if sim.stop.count != stops:  # reported at once, as the node does
-                self.on_trip(sim)
-            self.steps.commit(stamps[-1:])
-        return InnerLoop.adopt(inner_state, ivecs[count - 1])
+        if sim.stop.count != stops:  # a trip in the last step: reported at once, as the node does
+            self.on_trip(sim)
