@@ -27,6 +27,13 @@ def _batch(n, width, draw_doubles, draw_stamps):
     return values, np.array([draw_stamps() for _ in range(n)], dtype=np.int64)
 
 
+def _stamped_batch(kind, frame_id, n, data):
+    """The CASES encoder of `kind`, its per-message encoder, and n drawn steps for it."""
+    make, one = CASES[kind]
+    enc = make(frame_id)
+    return (enc, one, *_batch(n, enc.width, lambda: data.draw(any_double), lambda: data.draw(stamps)))
+
+
 CASES = {
     "wrench": (lambda f: cdr_batch.wrench_stamped(f), lambda t, v, f: cdr.wrench_stamped(t, v[:3], v[3:], f)),
     "pose": (lambda f: cdr_batch.pose_stamped(f), lambda t, v, f: cdr.pose_stamped(t, v[:3], v[3:], f)),
@@ -38,9 +45,7 @@ CASES = {
 @settings(max_examples=150, deadline=None)
 @given(st.sampled_from(sorted(CASES)), text, st.integers(0, 6), st.data())
 def test_stamped_batches_are_the_per_message_bytes(kind, frame_id, n, data):
-    make, one = CASES[kind]
-    enc = make(frame_id)
-    values, t_ns = _batch(n, enc.width, lambda: data.draw(any_double), lambda: data.draw(stamps))
+    enc, one, values, t_ns = _stamped_batch(kind, frame_id, n, data)
     raw = enc.encode(values, t_ns)
     assert len(raw) == n * enc.length
     assert enc.split(raw) == [one(int(t), v.tolist(), frame_id) for t, v in zip(t_ns, values)]
@@ -123,9 +128,7 @@ READERS = {"wrench": lambda raw: cdr.read_wrench_stamped(raw), "pose": lambda ra
 @given(st.sampled_from(sorted(READERS)), text, st.integers(0, 6), st.data())
 def test_decode_reads_what_the_per_message_reader_reads(kind, frame_id, n, data):
     """decode of n per-message encodings: the stamps and every float64 bit of `cdr`'s reader."""
-    make, one = CASES[kind]
-    enc = make(frame_id)
-    values, t_ns = _batch(n, enc.width, lambda: data.draw(any_double), lambda: data.draw(stamps))
+    enc, one, values, t_ns = _stamped_batch(kind, frame_id, n, data)
     raw = [one(int(t), v.tolist(), frame_id) for t, v in zip(t_ns, values)]
     t_back, v_back = enc.decode(b"".join(raw))
     expected = [READERS[kind](r) for r in raw]

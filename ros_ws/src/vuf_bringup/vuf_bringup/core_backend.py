@@ -4,7 +4,7 @@ The same objects the nodes run (`ArmSimulation`, `ImpedanceStage`, `InnerLoop` b
 URDF text arm_sim publishes), fed with the numbers the nodes read from their messages (a
 float64 survives CDR bit for bit, so the stages take them without the bytes). Stretches of
 ordinary steps run in one compiled call (`fused_steps`, `core_kernel`: the kernels the objects
-call, ~23 µs a step where the objects take ~120), handing every other step (start-up zeroing,
+call, ~18 µs a step where the objects take ~120), handing every other step (start-up zeroing,
 a fault, a trip, a diagnostics step) back to the objects with the state they would have; every message
 recorded with the bytes the nodes publish: a step's ten messages are one row of numbers, encoded
 256 steps at a time by `vuf_msgs_py.cdr_batch` (the layouts of `vuf_msgs_py.cdr`, which the

@@ -45,6 +45,9 @@ class FusedSteps:
     def __init__(self, sim: ArmSimulation, stage: ImpedanceStage, inner: InnerLoop, inner_params: InnerLoopParams,
                  steps: StepBatch, diag_every: int,
                  on_trip: Callable[[ArmSimulation], None]) -> None:
+        if len(STEP_VALUE_NAMES) != K.N_VALUES:
+            raise ValueError(f"FusedSteps: ImpedanceStage labels {len(STEP_VALUE_NAMES)} values, core_kernel "
+                             f"builds {K.N_VALUES}")
         if steps.width != K.ROW_WIDTH:
             raise ValueError(f"FusedSteps: the batch's rows have {steps.width} columns, core_kernel writes "
                              f"{K.ROW_WIDTH}")
