@@ -144,3 +144,42 @@ def test_old_digest_directories_are_pruned(tmp_path):
     jit._prune(tmp_path, keep="a" * 16)
     left = sorted(p.name for p in tmp_path.iterdir())
     assert left == ["a" * 16, "c" * 16, "d" * 16, "not-a-digest"], left
+
+
+SCIPY_PROBE = textwrap.dedent('''
+    import json, sys
+    import numba, numpy as np
+    from vuf_bringup import scenario
+    from vuf_bringup.core_backend import run_core
+    report = {}
+    for arm in ("kong_huang", "ur5e"):  # the closed-form IK and the damped least squares
+        run = run_core(scenario.load("incline", ["plant.arm=" + arm], strategy="vuf_mraic", duration=0.5),
+                       sys.argv[1] + "/" + arm)
+        report[arm] = run.steps
+    # numba's own import checks scipy's version (the package alone, ~20 ms): scipy.linalg is the 0.2 s
+    report["scipy_linalg_after_runs"] = sorted(m for m in sys.modules if m.startswith("scipy.linalg"))
+
+    @numba.njit(cache=False)
+    def dot(a, b):
+        return a @ b
+    a = np.linspace(0.0, 1.0, 7)
+    report["dot"] = [float(dot(a, a[::-1].copy())), float(np.dot(a, a[::-1]))]
+    report["blas_after_dot"] = "scipy.linalg.cython_blas" in sys.modules
+    print(json.dumps(report))
+''')
+
+
+@pytest.mark.timeout(600)
+def test_a_run_never_imports_scipy_linalg_and_numba_keeps_its_blas(tmp_path):
+    """jit.py hides SciPy's BLAS from numba's import-time probe (0.2 s a process): two core runs,
+    one per IK kind, load and run every kernel of a step without importing scipy.linalg, and a function
+    compiled afterwards with `@` still gets numba's BLAS dot, SciPy imported as usual."""
+    environ = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    done = subprocess.run([sys.executable, "-c", SCIPY_PROBE, str(tmp_path)], env=environ,
+                          capture_output=True, text=True, timeout=540)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["kong_huang"] == report["ur5e"] == 250
+    assert report["scipy_linalg_after_runs"] == []
+    assert report["dot"][0] == pytest.approx(report["dot"][1], rel=1e-15)
+    assert report["blas_after_dot"]

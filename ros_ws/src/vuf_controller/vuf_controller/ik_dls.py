@@ -23,7 +23,8 @@ re-solves there, as for the closed form's workspace shell).
 Compiled whole (`iterate`, numba): FK and Jacobian from `vuf_description.rbd`'s world-level
 kernels (one pass per iterate), Pinocchio's log3, a 6x6 Cholesky solve. Hand-written rather than
 Pinocchio's example loop because we need the seed, the clipping and the stopping rule above,
-and rather than np.linalg because numba's needs SciPy's LAPACK and a 6x6 SPD solve is 20 lines.
+and rather than np.linalg because numba's needs SciPy's LAPACK and a 6x6 SPD solve is 20 lines
+(no kernel of ours calls BLAS or LAPACK, so no run imports SciPy: vuf_msgs_py.jit).
 """
 from __future__ import annotations
 
@@ -50,6 +51,15 @@ N_PACKED = FRAME + FRAME_COLUMNS
 # out vector: q (6), nearest position (3), residual
 OUT_Q, OUT_NEAR, OUT_RES = 0, 6, 9
 OK, FAILED, NON_FINITE = 0, 1, 2
+
+
+@kernel
+def _squared(v):
+    """|v|^2, summed in order: written out, because numba's `v @ v` calls SciPy's BLAS (jit.py)."""
+    total = 0.0
+    for x in v:
+        total += x * x
+    return total
 
 
 @kernel
@@ -158,7 +168,7 @@ def iterate(packed, p, R, qc, out):
         for j in range(6):
             q_new[j] = min(max(q[j] + dq[j], lo[j]), hi[j])
         res_new = pose_error(chain, frame, q_new, p, R, world, J_new, e_new)
-        if e_new @ e_new < e @ e:  # accepted: relax the damping back toward lambda
+        if _squared(e_new) < _squared(e):  # accepted: relax the damping back toward lambda
             q, q_new, e, e_new, J, J_new, res = q_new, q, e_new, e, J_new, J, res_new
             damping = max(0.25 * damping, floor)
         else:  # rejected (a joint limit or the least-squares pose): damp harder

@@ -39,6 +39,7 @@ import hashlib
 import importlib.util
 import os
 import shutil
+import sys
 from pathlib import Path
 from typing import Callable, Dict, List, Tuple
 
@@ -112,6 +113,30 @@ def _use_digest_cache() -> str:
     return str(folder)
 
 
+def _array_maths_without_scipy() -> None:
+    """Import numba's array maths with SciPy's BLAS hidden from it.
+
+    `numba.np.arraymath` asks at import whether SciPy's BLAS is installed (`_check_blas`), and
+    asking imports `scipy.linalg`: 0.2 s of every process's first kernel load (each node, each
+    core run; docs/benchmarks.md, bench_loop_rtf). The answer only picks the inner product of
+    np.correlate and np.convolve, which no kernel of ours calls; np.dot and np.linalg look for
+    BLAS again when a function using them is compiled, after this (SciPy then imports as usual).
+    No kernel of ours calls BLAS or LAPACK (ik_dls writes its solve and norms out), so a run
+    never imports scipy.linalg (numba's own import still checks the version of the scipy
+    package, ~20 ms): tests/vuf_msgs_py/test_jit.py checks both."""
+    blas = "scipy.linalg.cython_blas"
+    if blas in sys.modules or "numba.np.arraymath" in sys.modules:
+        return
+    sys.modules[blas] = None  # `import scipy.linalg.cython_blas` now fails without importing scipy
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if blas in sys.modules and sys.modules[blas] is None:
+            del sys.modules[blas]
+
+
+if not DISABLED:
+    _array_maths_without_scipy()
 CACHE_DIR = "" if DISABLED else _use_digest_cache()
 
 
