@@ -148,9 +148,10 @@ def test_old_digest_directories_are_pruned(tmp_path):
 
 SCIPY_PROBE = textwrap.dedent('''
     import json, sys
-    import numba, numpy as np
+    import numpy as np
     from vuf_bringup import scenario
-    from vuf_bringup.core_backend import run_core
+    from vuf_bringup.core_backend import run_core  # imports numba through vuf_msgs_py.jit
+    import numba
     report = {}
     for arm in ("kong_huang", "ur5e"):  # the closed-form IK and the damped least squares
         run = run_core(scenario.load("incline", ["plant.arm=" + arm], strategy="vuf_mraic", duration=0.5),
@@ -158,6 +159,7 @@ SCIPY_PROBE = textwrap.dedent('''
         report[arm] = run.steps
     # numba's own import checks scipy's version (the package alone, ~20 ms): scipy.linalg is the 0.2 s
     report["scipy_linalg_after_runs"] = sorted(m for m in sys.modules if m.startswith("scipy.linalg"))
+    report["coverage_imported"] = "coverage" in sys.modules
 
     @numba.njit(cache=False)
     def dot(a, b):
@@ -171,7 +173,8 @@ SCIPY_PROBE = textwrap.dedent('''
 
 @pytest.mark.timeout(600)
 def test_a_run_never_imports_scipy_linalg_and_numba_keeps_its_blas(tmp_path):
-    """jit.py hides SciPy's BLAS from numba's import-time probe (0.2 s a process): two core runs,
+    """jit.py hides SciPy's BLAS from numba's import-time probe (0.2 s a process) and `coverage`
+    from numba's import (0.1 s): two core runs,
     one per IK kind, load and run every kernel of a step without importing scipy.linalg, and a function
     compiled afterwards with `@` still gets numba's BLAS dot, SciPy imported as usual."""
     environ = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
@@ -183,3 +186,15 @@ def test_a_run_never_imports_scipy_linalg_and_numba_keeps_its_blas(tmp_path):
     assert report["scipy_linalg_after_runs"] == []
     assert report["dot"][0] == pytest.approx(report["dot"][1], rel=1e-15)
     assert report["blas_after_dot"]
+    assert not report["coverage_imported"]
+
+
+def test_a_process_measuring_coverage_keeps_numbas_coverage_support():
+    """jit.py hides `coverage` from numba only when nothing has imported it: under pytest-cov (or
+    coverage's .pth in a subprocess) numba still reports the lines of compiled functions."""
+    probe = ("import coverage, vuf_msgs_py.jit, numba.misc.coverage_support as c; "
+             "print(c.coverage_available)")
+    environ = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    done = subprocess.run([sys.executable, "-c", probe], env=environ, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True"]

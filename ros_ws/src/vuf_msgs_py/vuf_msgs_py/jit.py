@@ -35,16 +35,38 @@ them, so a numba upgrade that moves them fails there, not in a run.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import os
 import shutil
 import sys
 from pathlib import Path
-from typing import Callable, Dict, List, Tuple
+from typing import Callable, Dict, Iterator, List, Tuple
 
-import numba
-import numba.core.config  # noqa: F401  (numba.config.CACHE_DIR is read when a kernel is decorated)
+
+@contextlib.contextmanager
+def _hidden(module: str) -> Iterator[None]:
+    """Inside, `import <module>` raises ImportError at once, importing nothing (unless the module
+    is imported already): how numba is kept from optional imports it only probes for."""
+    if module in sys.modules:
+        yield
+        return
+    sys.modules[module] = None
+    try:
+        yield
+    finally:
+        if module in sys.modules and sys.modules[module] is None:
+            del sys.modules[module]
+
+
+# numba's coverage support imports `coverage` when it is installed (here colcon-core pulls it in
+# through pytest-cov): 0.1-0.2 s of every process's start. It only matters to a process that
+# measures coverage, and such a process imports coverage before numba (pytest-cov, or coverage's
+# .pth for subprocesses), so it is hidden only when it is not imported yet.
+with _hidden("coverage"):
+    import numba
+    import numba.core.config  # noqa: F401  (numba.config.CACHE_DIR is read when a kernel is decorated)
 
 DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 _OPTIONS = dict(cache=True, fastmath=False, error_model="python", nogil=True)
@@ -124,15 +146,10 @@ def _array_maths_without_scipy() -> None:
     No kernel of ours calls BLAS or LAPACK (ik_dls writes its solve and norms out), so a run
     never imports scipy.linalg (numba's own import still checks the version of the scipy
     package, ~20 ms): tests/vuf_msgs_py/test_jit.py checks both."""
-    blas = "scipy.linalg.cython_blas"
-    if blas in sys.modules or "numba.np.arraymath" in sys.modules:
+    if "numba.np.arraymath" in sys.modules:
         return
-    sys.modules[blas] = None  # `import scipy.linalg.cython_blas` now fails without importing scipy
-    try:
+    with _hidden("scipy.linalg.cython_blas"):
         import numba.np.arraymath  # noqa: F401
-    finally:
-        if blas in sys.modules and sys.modules[blas] is None:
-            del sys.modules[blas]
 
 
 if not DISABLED:
