@@ -96,9 +96,10 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     """The ros__parameters of each node for this scenario (written as --params-file YAML)."""
     run = scenario.run
     ee_pose_readers = 2 if scenario.ft.tool_pose else 1  # the recorder, and the controller when it pairs poses
+    # /diagnostics: the recorder and this process's probe (the run's sim time: _SimTimeWatch)
     matches = [f"{topics.WRENCH}=2", f"{topics.JOINT_STATES}=2", f"{topics.CLOCK_TOPIC}=3",
                f"{topics.EE_POSE}={ee_pose_readers}",
-               f"{topics.SURFACE}=1", f"{topics.CONTACT_WRENCH}=1", f"{topics.DIAGNOSTICS}=1", f"{topics.TORQUE_CMD}=1"]
+               f"{topics.SURFACE}=1", f"{topics.CONTACT_WRENCH}=1", f"{topics.DIAGNOSTICS}=2", f"{topics.TORQUE_CMD}=1"]
     plant = _section_values(scenario.plant, "plant")
     # Real-time mode: the loop under SCHED_FIFO; the recorder one level below it, so it yields to
     # the loop yet runs before any normal process (below SCHED_FIFO it fell behind an overloaded
@@ -211,11 +212,11 @@ class GraphRun:
                 if self.join:
                     self._refuse_busy_domain(probe, loop)
                 self._start(env, params, probe, loop, ("mcap_recorder", "impedance_controller", "ik_pid"))
-                clock = self._watch_clock(probe)
-                # arm_sim's first tick proves it runs: it may step (and freeze) before the
-                # probe has discovered its node name
-                self._start(env, params, probe, loop, ("arm_sim",), proven=lambda: clock.latest is not None)
-                self._wait_for_arm_sim(probe, loop, clock)
+                sim_time = self._watch_sim_time(probe)
+                # arm_sim's first report (with its first state) proves it runs: it may step (and
+                # freeze) before the probe has discovered its node name
+                self._start(env, params, probe, loop, ("arm_sim",), proven=lambda: sim_time.latest is not None)
+                self._wait_for_arm_sim(probe, loop, sim_time)
                 counts = self._drain_recorder(probe, loop)
             self._stop_all()
             wall = time.monotonic() - start
@@ -269,34 +270,34 @@ class GraphRun:
                 raise NodeDied(name, code, tail)
 
     @staticmethod
-    def _watch_clock(probe) -> "_ClockWatch":
-        from rosgraph_msgs.msg import Clock
+    def _watch_sim_time(probe) -> "_SimTimeWatch":
+        from diagnostic_msgs.msg import DiagnosticArray
         from vuf_msgs_py.qos import qos_for
 
-        watch = _ClockWatch()
-        watch.subscription = probe.create_subscription(Clock, topics.CLOCK_TOPIC, watch.on_clock,
-                                                       qos_for(topics.CLOCK_TOPIC))
+        watch = _SimTimeWatch()
+        watch.subscription = probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, watch.on_diagnostics,
+                                                       qos_for(topics.DIAGNOSTICS))
         return watch
 
-    def _wait_for_arm_sim(self, probe, executor, clock: "_ClockWatch") -> None:
+    def _wait_for_arm_sim(self, probe, executor, sim_time: "_SimTimeWatch") -> None:
         arm = self.processes["arm_sim"]
         last_report = 0.0
-        seen, moved_at = clock.latest, time.monotonic()
+        seen, moved_at = sim_time.latest, time.monotonic()
         while arm.poll() is None:
             self._check_alive(allow_finished="arm_sim")  # it may finish between the two polls
             executor.spin_once(timeout_sec=0.05)
-            if clock.latest != seen:
-                seen, moved_at = clock.latest, time.monotonic()
+            if sim_time.latest != seen:
+                seen, moved_at = sim_time.latest, time.monotonic()
                 if self.foxglove_port is not None and "foxglove_bridge" not in self.processes:
                     self._start_foxglove()
             elif time.monotonic() - moved_at > self.stall_timeout_s:  # arm_sim alone bounds each step
                 raise RunStalled(f"sim time stood at {seen or 0.0:.3f} s for {self.stall_timeout_s:g} s of wall "
                                  f"time while arm_sim ran; stopping the nodes (bag so far: {self.bag_dir})")
             if self.progress and time.monotonic() - last_report > 0.2:
-                self.progress(clock.latest or 0.0)
+                self.progress(sim_time.latest or 0.0)
                 last_report = time.monotonic()
         self._check_alive(allow_finished="arm_sim")
-        probe.destroy_subscription(clock.subscription)
+        probe.destroy_subscription(sim_time.subscription)
         if self.progress:
             self.progress(self.scenario.run.duration)
 
@@ -342,15 +343,21 @@ class GraphRun:
         return stop_many([p for p in self.processes.values() if p.popen.returncode is None])
 
 
-class _ClockWatch:
-    """The latest /clock time arm_sim published (None before its first tick)."""
+class _SimTimeWatch:
+    """The latest sim time arm_sim reported (None before its first report), from the stamps of
+    its /diagnostics: one with its first state, one each sim second, one at each protective stop
+    and refusal. That is all the progress line and the stall guard need; a /clock subscription
+    here made arm_sim deliver one more message every step and this process take it (lockstep
+    RTF 0.68-0.73 with it, 0.73-0.76 without, alternated: docs/benchmarks.md, bench_loop_rtf)."""
 
     def __init__(self) -> None:
         self.latest: Optional[float] = None
         self.subscription = None
 
-    def on_clock(self, msg) -> None:
-        self.latest = msg.clock.sec + msg.clock.nanosec * 1e-9
+    def on_diagnostics(self, msg) -> None:
+        if any(status.name == "arm_sim" for status in msg.status):
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.latest = t if self.latest is None else max(self.latest, t)
 
 
 class _InterruptibleExecutor:
