@@ -9,14 +9,20 @@ message is delivered within the process. It reports the lockstep loop's RTF, the
 (imports excluded; rclpy.init, the nodes' set-up, the drain and the bag's close included) and
 whether every stepped topic's messages equal a core run's, byte for byte with their log times.
 
-    python bench/bench_composed.py [--duration 25]
+    python bench/bench_composed.py [--duration 25] [--set mode=realtime --set dt=0.001]
+
+In real-time mode (`--set mode=realtime`) the bags cannot equal a core run's (which steps land in
+time is the machine's); the bench then reports arm_sim's own counts (in time, missed, the
+wrench -> torque latency) and the process's CPU per step instead.
 
 The process has no orchestrator beside it, so arm_sim waits for one reader of /diagnostics (the
 recorder), not two. One JSON line.
 """
 import argparse
 import json
+import os
 import platform
+import resource
 import sys
 import tempfile
 import time
@@ -31,7 +37,7 @@ from vuf_bringup.bag.reader import BagReader
 from vuf_bringup.core_backend import run_core
 from vuf_bringup.domain import lock_free_domain
 from vuf_bringup.mcap_recorder_node import McapRecorderNode
-from vuf_bringup.orchestrator import STEPPED_TOPICS, node_parameters, write_params_files
+from vuf_bringup.orchestrator import STEPPED_TOPICS, node_environment, node_parameters, write_params_files
 from vuf_controller.ik_pid_node import IkPidNode
 from vuf_controller.impedance_controller_node import ImpedanceControllerNode
 from vuf_msgs_py import jit, topics
@@ -45,6 +51,7 @@ def composed_run(sc, out: Path, domain_id: int) -> dict:
                                              for m in params["arm_sim"]["wait_for_matches"]]
     files = write_params_files(params, out / "params")
     args = ["bench_composed", "--ros-args"] + [a for n in NODES for a in ("--params-file", str(files[n]))]
+    os.environ.update(node_environment(sc, {}))  # real time: Fast DDS's asynchronous publication, as the nodes get
     start = time.monotonic()
     rclpy.init(args=args, domain_id=domain_id)  # the nodes take the default context
     nodes = []
@@ -57,10 +64,10 @@ def composed_run(sc, out: Path, domain_id: int) -> dict:
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
-        stepping = time.monotonic()
+        stepping, cpu = time.monotonic(), _cpu_s()
         while not arm.finished:
             executor.spin_once(timeout_sec=0.1)
-        stepped = time.monotonic()
+        stepped, cpu = time.monotonic(), _cpu_s() - cpu
         recorder = nodes[0]
         deadline = time.monotonic() + 30.0
         while not all(recorder.writer.counts.get(t, 0) >= sc.steps for t in STEPPED_TOPICS):
@@ -70,11 +77,18 @@ def composed_run(sc, out: Path, domain_id: int) -> dict:
         recorder.close()
         end = time.monotonic()
         return {"loop_s": round(stepped - stepping, 3), "all_in_s": round(end - start, 3),
-                "misses": arm.sim.misses, "counts": recorder.writer.counts}
+                "cpu_ms_per_step": round(cpu / sc.steps * 1e3, 3), "misses": arm.sim.misses,
+                "in_time_share": round(arm.in_time / max(arm.sim.k, 1), 4), **arm.latency.summary_ms(),
+                "counts": recorder.writer.counts}
     finally:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)  # every thread of the process
+    return usage.ru_utime + usage.ru_stime
 
 
 def same_messages(a: Path, b: Path) -> dict:
@@ -90,21 +104,26 @@ def main() -> int:
     parser.add_argument("--scenario", default="incline")
     parser.add_argument("--strategy", default="vuf_mraic")
     parser.add_argument("--duration", type=float, default=25.0)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scenario overrides")
     args = parser.parse_args()
-    sc = scenarios.load(args.scenario, strategy=args.strategy, duration=args.duration)
+    sc = scenarios.load(args.scenario, args.set, strategy=args.strategy, duration=args.duration)
+    lockstep = sc.run.mode == "lockstep"
     domain = lock_free_domain()
     with tempfile.TemporaryDirectory() as tmp:
         composed = composed_run(sc, Path(tmp) / "composed", domain.id)
-        core = run_core(sc, Path(tmp) / "core")
-        equal = same_messages(core.bag_dir, Path(tmp) / "composed" / "bag")
+        equal = {}
+        if lockstep:
+            core = run_core(sc, Path(tmp) / "core")
+            equal = same_messages(core.bag_dir, Path(tmp) / "composed" / "bag")
     domain.lock.close()
     out = {"bench": "composed", "scenario": sc.name, "strategy": args.strategy, "sim_s": args.duration,
+           "mode": sc.run.mode, "dt": sc.run.dt, "overrides": args.set,
            "machine": platform.node(), "python": platform.python_version(),
            "loop_rtf": round(args.duration / composed["loop_s"], 3),
            "all_in_rtf": round(args.duration / composed["all_in_s"], 3), **composed,
            "equal_to_core": equal, "targets": {"ros_rtf": 2}}
     print(json.dumps(out))
-    return 0 if all(equal.values()) and composed["misses"] == 0 else 1
+    return 0 if not lockstep or (all(equal.values()) and composed["misses"] == 0) else 1
 
 
 if __name__ == "__main__":
