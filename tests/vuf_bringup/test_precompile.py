@@ -60,3 +60,36 @@ def test_the_warm_up_runs_cover_strategies_arms_sensor_and_surfaces():
     assert any("sensor.noise_std=0.02" in overrides for _, overrides, _ in runs)
     for name, overrides, strategy in runs:  # every one is a valid scenario
         scenarios.load(name, list(overrides), strategy=strategy, duration=precompile.WARMUP_S)
+
+
+TWO_KERNELS = '''
+from vuf_msgs_py.jit import kernel
+
+@kernel
+def doubled(x):
+    return 2.0 * x
+
+@kernel
+def halved(x):
+    return 0.5 * x
+'''
+
+
+def test_a_cache_one_process_filled_in_part_is_completed_first(tmp_path, monkeypatch):
+    """After an edit a process that called one kernel leaves the other without an index file, and
+    `jit.cold` then reads the cache as warm; without the warm-up runs' marker it is completed."""
+    monkeypatch.setattr(jit, "_REGISTRY", [])
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "nbcache"))
+    (tmp_path / "two_kern.py").write_text(TWO_KERNELS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("two_kern")
+    monkeypatch.setitem(sys.modules, "two_kern", module)
+    assert module.doubled(1.5) == 3.0  # a node, say: only its own kernel compiled and cached
+    assert jit.cold() == [], "the gap: the uncalled kernel has no index file to look stale"
+    calls = []
+    monkeypatch.setattr(precompile, "precompile", lambda: calls.append(module.halved(3.0)) or 0.5)
+    said = []
+    assert precompile.ensure_compiled(said.append) is True
+    assert said[0] == precompile.INCOMPLETE_NOTE and said[1].startswith("compiled in 0.5 s")
+    assert calls == [1.5] and precompile.complete_marker().exists()
+    assert precompile.ensure_compiled(said.append) is False and calls == [1.5] and len(said) == 2

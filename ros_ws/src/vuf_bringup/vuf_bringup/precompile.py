@@ -9,9 +9,17 @@ otherwise compile the same kernels at once.
 A kernel's argument types are only known from a call, so the compile is a set of short core
 runs that call every kernel the way the runs do: each strategy on each arm, a real F/T sensor,
 every shipped surface. What is cached is numba's business (`vuf_msgs_py.jit`).
+
+A kernel that no process has called yet has no index file, so `jit.cold` cannot tell it from
+one compiled into its callers: after an edit, a process that ran only some kernels (a node, a
+test) leaves the others uncompiled and the cache looking warm. So the warm-up runs, once they
+have all passed, leave a marker in the cache directory (`complete_marker`, one per numba
+version and CPU), and a cache without it is completed first: the kernels already there load
+in milliseconds, the missing ones compile.
 """
 from __future__ import annotations
 
+import hashlib
 import sys
 import tempfile
 import time
@@ -19,6 +27,8 @@ from pathlib import Path
 from typing import Callable, List, Optional, Sequence, Tuple
 
 from vuf_msgs_py import jit
+
+import numba  # noqa: E402  (after jit: it imports numba the way our processes do)
 
 WARMUP_S = 2.0  # of sim time: long enough to reach contact on every surface (see test_run_backends.SHORT)
 # a real sensor: bias, tool gravity, noise, drift, and the controller's zeroing and compensation
@@ -61,16 +71,34 @@ def precompile() -> float:
     return time.monotonic() - start
 
 
+INCOMPLETE_NOTE = ("compiling what the numba kernel cache may lack (nothing records that every kernel was "
+                   "compiled into it since the last edit; cached on disk for the next runs)")
+
+
+def complete_marker() -> Optional[Path]:
+    """The file the warm-up runs leave in numba's cache directory once every kernel is compiled
+    there for this numba and this CPU; None without a compiled kernel or a cache directory."""
+    compiled = [d for d in jit.kernels() if hasattr(d, "_cache")]
+    if not compiled or not numba.config.CACHE_DIR:
+        return None
+    machine = repr(compiled[0].targetctx.codegen().magic_tuple()).encode()  # what numba keys its index on
+    return Path(numba.config.CACHE_DIR) / f"complete-{numba.__version__}-{hashlib.sha256(machine).hexdigest()[:12]}"
+
+
 def ensure_compiled(say: Optional[Callable[[str], None]] = None) -> bool:
-    """Compile first if any kernel is cold, saying so through `say`; True if it compiled."""
+    """Compile first if any kernel is cold or the cache lacks `complete_marker`, saying so
+    through `say`; True if it compiled."""
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     import_kernels()
     note = jit.compile_note()
-    if not note:
+    marker = complete_marker()
+    if not note and (marker is None or marker.exists()):
         return False
-    say(note)
+    say(note or INCOMPLETE_NOTE)
     took = precompile()
     left = jit.cold()
+    if marker is not None and not left:
+        marker.touch()
     where = sorted({row[3] for row in jit.status()})
     say(f"compiled in {took:.1f} s" + (f"; still stale (not called by the warm-up runs): {left}" if left else "")
         + (f"; cache: {', '.join(where)}" if len(where) <= 2 else f"; cache: {jit.CACHE_DIR or 'none'}"))
