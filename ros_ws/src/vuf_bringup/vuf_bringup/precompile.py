@@ -98,7 +98,10 @@ def ensure_compiled(say: Optional[Callable[[str], None]] = None) -> bool:
     took = precompile()
     left = jit.cold()
     if marker is not None and not left:
-        marker.touch()
+        try:
+            marker.touch()
+        except OSError as err:  # numba wrote there, so rarely; the next run completes the cache again
+            say(f"could not mark the kernel cache complete ({err})")
     where = sorted({row[3] for row in jit.status()})
     say(f"compiled in {took:.1f} s" + (f"; still stale (not called by the warm-up runs): {left}" if left else "")
         + (f"; cache: {', '.join(where)}" if len(where) <= 2 else f"; cache: {jit.CACHE_DIR or 'none'}"))
