@@ -51,7 +51,7 @@ def composed_run(sc, out: Path, domain_id: int) -> dict:
                                              for m in params["arm_sim"]["wait_for_matches"]]
     files = write_params_files(params, out / "params")
     args = ["bench_composed", "--ros-args"] + [a for n in NODES for a in ("--params-file", str(files[n]))]
-    os.environ.update(node_environment(sc, {}))  # real time: Fast DDS's asynchronous publication, as the nodes get
+    os.environ.update(node_environment(sc, dict(os.environ)))  # real time: asynchronous publication unless set
     start = time.monotonic()
     rclpy.init(args=args, domain_id=domain_id)  # the nodes take the default context
     nodes = []
