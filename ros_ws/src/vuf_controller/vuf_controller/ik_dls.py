@@ -24,7 +24,7 @@ Compiled whole (`iterate`, numba): FK and Jacobian from `vuf_description.rbd`'s 
 kernels (one pass per iterate), Pinocchio's log3, a 6x6 Cholesky solve. Hand-written rather than
 Pinocchio's example loop because we need the seed, the clipping and the stopping rule above,
 and rather than np.linalg because numba's needs SciPy's LAPACK and a 6x6 SPD solve is 20 lines
-(no kernel of ours calls BLAS or LAPACK, so no run imports SciPy: vuf_msgs_py.jit).
+(no kernel of ours calls BLAS or LAPACK, so no run imports scipy.linalg: vuf_msgs_py.jit).
 """
 from __future__ import annotations
 
