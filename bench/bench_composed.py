@@ -1,4 +1,5 @@
-"""The graph's four nodes composed in one process (a measurement, not a run mode of `vuf run`).
+"""The graph's four nodes composed in one process, timed from inside it (`vuf run --composed` runs
+them in `vuf_container`; this bench times the loop alone and the process's CPU per step).
 
 The node graph in lockstep is CPU-bound on rclpy's and Fast DDS's hand-over of each message
 between processes (~85 us of the reader's CPU and ~88 us of the writer's per message on the
@@ -58,7 +59,8 @@ def composed_run(sc, out: Path, domain_id: int) -> dict:
     try:
         for cls in (McapRecorderNode, ImpedanceControllerNode, IkPidNode):
             nodes.append(cls())
-        jit.warm()
+        if sc.run.mode == "realtime":  # as the orchestrator sets preload_kernels
+            jit.warm()
         arm = ArmSimNode()
         nodes.append(arm)
         executor = EventsExecutor()

@@ -1,7 +1,9 @@
 """Real-time factor of a 25 s scenario: the core backend (target >= 20; set-up included, in a
 fresh process as `vuf run` does; then the same through the stage objects alone, without the
-compiled stretches) and the node graph in lockstep (target >= 2, issue 14), measured in one run
-so the ratios are meaningful. One JSON line.
+compiled stretches) and the node graph in lockstep (target >= 2, issue 14), as four processes and
+composed in one (`vuf run --composed`), measured in one run so the ratios are meaningful. The
+graph's figures are `vuf run`'s metrics.json figure: its wall time from the orchestrator's start
+to the bag's close, the nodes' start-up included. One JSON line.
 
     python bench/bench_loop_rtf.py [--scenario incline] [--strategy vuf_mraic] [--duration 25]
 """
@@ -44,6 +46,9 @@ def main() -> None:
             out["ros_wall_s"] = round(result.wall_time_s, 3)  # includes start-up and drain
             out["ros_rtf"] = round(args.duration / result.wall_time_s, 3)
             out["ros_us_per_step"] = round(result.wall_time_s / result.steps * 1e6, 1)
+            result = GraphRun(sc, Path(tmp) / "composed", composed=True).run()
+            out["composed_wall_s"] = round(result.wall_time_s, 3)
+            out["composed_rtf"] = round(args.duration / result.wall_time_s, 3)
             out["targets"] = {"core_rtf": 20, "ros_rtf": 2}
     print(json.dumps(out))
 

@@ -106,7 +106,7 @@ def pytest_sessionfinish(session, exitstatus):
         raise RuntimeError(f"processes outlived their tests and were killed: {alive}")
 
 
-NODE_EXECUTABLES = ("arm_sim", "impedance_controller", "ik_pid", "mcap_recorder", "foxglove_bridge")
+NODE_EXECUTABLES = ("arm_sim", "impedance_controller", "ik_pid", "mcap_recorder", "foxglove_bridge", "vuf_container")
 
 
 def _node_children(pid: int) -> dict:

@@ -8,7 +8,7 @@ import threading
 
 import pytest
 
-from vuf_bringup.orchestrator import _signals_as_interrupt
+from vuf_bringup.stop_signals import signals_as_interrupt
 
 
 class _SignalledSpin:
@@ -29,7 +29,7 @@ def test_a_stop_signal_is_raised_after_the_spin_not_inside_it(sig):
     spin = _SignalledSpin(sig)
     before = signal.getsignal(sig)
     with pytest.raises(KeyboardInterrupt):
-        with _signals_as_interrupt(spin) as loop:
+        with signals_as_interrupt(spin) as loop:
             loop.spin_once(timeout_sec=0.05)
     assert spin.finished == 1  # the spin was not cut short
     assert signal.getsignal(sig) is before
@@ -37,7 +37,7 @@ def test_a_stop_signal_is_raised_after_the_spin_not_inside_it(sig):
 
 def test_a_signal_after_the_last_spin_still_interrupts():
     with pytest.raises(KeyboardInterrupt):
-        with _signals_as_interrupt(_SignalledSpin(signal.SIGINT)):
+        with signals_as_interrupt(_SignalledSpin(signal.SIGINT)):
             os.kill(os.getpid(), signal.SIGINT)
 
 
@@ -46,6 +46,6 @@ def test_no_signal_no_interrupt():
         def spin_once(self, timeout_sec):
             pass
 
-    with _signals_as_interrupt(Quiet()) as loop:
+    with signals_as_interrupt(Quiet()) as loop:
         loop.spin_once(timeout_sec=0.0)
         loop.check()

@@ -198,3 +198,50 @@ def test_a_process_measuring_coverage_keeps_numbas_coverage_support():
     done = subprocess.run([sys.executable, "-c", probe], env=environ, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["True"]
+
+
+PRELOAD_PROBE = """
+import sys
+import rclpy
+from rclpy.node import Node
+from vuf_msgs_py import runtime
+from vuf_msgs_py.runtime import SchedulingParams
+
+runtime._warm_kernels = lambda logger: print("preloaded")
+
+def node(name, preload):
+    class Done(Node):
+        def __init__(self):
+            super().__init__(name)
+            self.finished = True  # the loop ends at once
+            if preload is not None:
+                self.params = {"sched": SchedulingParams(preload_kernels=preload)}
+    return Done
+
+wanted = [None if w == "none" else w == "on" for w in sys.argv[1:]]
+sys.exit(runtime.run_nodes([node(f"n{i}", w) for i, w in enumerate(wanted)], ["probe"]))
+"""
+
+
+def test_kernels_are_preloaded_only_when_a_node_asks(ros_domain):
+    """preload_kernels (SchedulingParams): real time loads every cached kernel before the first
+    step; lockstep, where the orchestrator turns it off, loads each at its first call. In a
+    composed process one node asking is enough; a node without scheduling parameters (the
+    Foxglove bridge) does not ask."""
+    def preloaded(*wanted):
+        done = subprocess.run([sys.executable, "-c", PRELOAD_PROBE, *wanted], capture_output=True, text=True,
+                              timeout=120, env=dict(os.environ))
+        assert done.returncode == 0, done.stderr
+        return done.stdout.count("preloaded")
+
+    assert preloaded("on") == 1 and preloaded("off") == 0 and preloaded("none") == 0
+    assert preloaded("off", "on", "off") == 1 and preloaded("off", "none", "off") == 0
+
+
+def test_the_orchestrator_preloads_in_real_time_only(tmp_path):
+    from vuf_bringup import scenario as scenarios
+    from vuf_bringup.orchestrator import NODES, node_parameters
+
+    for mode, expected in (("lockstep", False), ("realtime", True)):
+        params = node_parameters(scenarios.load("incline", [f"mode={mode}"], duration=1.0), tmp_path)
+        assert {n: params[n]["preload_kernels"] for n in NODES} == dict.fromkeys(NODES, expected), mode

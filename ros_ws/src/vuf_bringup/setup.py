@@ -79,6 +79,7 @@ setup(
         "console_scripts": [
             'mcap_recorder = vuf_bringup.mcap_recorder_node:main',
             'foxglove_bridge = vuf_bringup.foxglove_bridge_node:main',
+            'vuf_container = vuf_bringup.container:main',
             'vuf = vuf_bringup.cli:main'
         ],
     },

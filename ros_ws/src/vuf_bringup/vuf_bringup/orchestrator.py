@@ -1,23 +1,24 @@
-"""Run a scenario through the node graph: four processes, one isolated domain, one bag.
+"""Run a scenario through the node graph: four processes (or the four nodes composed in one,
+`composed`: lockstep only), one isolated domain, one bag.
 
 Order: mcap_recorder, impedance_controller and ik_pid start first; arm_sim starts last and
 does not step before every endpoint of the chain is matched (its `wait_for_matches`), so no
-message of the run is published to a reader that is not there yet. arm_sim exits when the
+message of the run is published to a reader that is not there yet. Its gate sees only its own
+endpoints' matches, as each writer sees its readers: started with the others, arm_sim stepped
+while ik_pid's torque writer and arm_sim's reader had matched on one side only, and the first
+torque was lost (1 missed command, a 20 s wait, in 2 of 4 runs). Composed, the nodes are all
+built before the first spin and their endpoints are in one participant: no such loss was seen. arm_sim exits when the
 scenario's sim duration is done; the recorder is stopped once it holds every message, then
 the rest. If any node dies, the others are stopped within seconds and the run fails naming
-the node and the tail of its stderr. SIGINT (or SIGTERM) to the orchestrator stops every node
+the node and the tail of its stderr (composed: the container, which holds them all). SIGINT (or SIGTERM) to the orchestrator stops every node
 within 3 s (SIGINT to all at once, then SIGTERM, then SIGKILL) and re-raises KeyboardInterrupt;
 the recorder, stopped with SIGINT, closes the bag completely (summary and metadata.yaml). A
 second Ctrl-C or a SIGTERM during that clean-up is ignored, so it cannot leave nodes behind.
 """
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import signal
 import sys
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,13 +37,14 @@ from vuf_controller.reference import reference_pose
 from . import domain as domains
 from .process import NodeProcess, executable_command, isolated_env, joined_env, stop_many, wait_for_nodes
 from .scenario import Scenario, _section_values
-from .stop_signals import StopSignals, deferred_stop_signals
+from .stop_signals import ignoring_stop_signals, signals_as_interrupt
 
 ARM_SIM_STEPPED = (topics.WRENCH, topics.JOINT_STATES, topics.CLOCK_TOPIC, topics.EE_POSE, topics.SURFACE,
                    topics.CONTACT_WRENCH)  # once per step in either mode
 STEPPED_TOPICS = ARM_SIM_STEPPED + (
     topics.OFFSET, topics.IMPEDANCE_STATE, topics.REFERENCE_POSE, topics.TORQUE_CMD)
 NODES = ("mcap_recorder", "impedance_controller", "ik_pid", "arm_sim")
+CONTAINER = "vuf_container"  # the process of a composed graph (vuf_bringup.container)
 # No sim-time progress for this long ends a run; arm_sim's final acknowledgement wait (20 s)
 # and its lockstep command timeout (LOCKSTEP_TIMEOUT_S a step) are well inside it.
 STALL_TIMEOUT_S = 60.0
@@ -106,7 +108,10 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
     # loop and lost what arm_sim could not redeliver). Lockstep has no idle time in a period:
     # there a FIFO chain starves the recorder (1,345 messages lost in a measured run).
     priority = run.realtime_priority if run.mode == "realtime" else 0
-    sched = {"realtime_priority": priority}
+    # Lockstep waits for every answer, so a kernel loaded at its first call costs nothing but its
+    # load; preloading all of a node's cached kernels took 0.46-0.64 s of CPU per node (a run
+    # calls 13 of them) and 1.3 s of a composed start (docs/benchmarks.md)
+    sched = {"realtime_priority": priority, "preload_kernels": run.mode == "realtime"}
     return {
         "arm_sim": {"dt": run.dt, "duration": run.duration, "mode": run.mode, "wait_for_matches": matches,
                     "lockstep_timeout": LOCKSTEP_TIMEOUT_S,
@@ -122,7 +127,8 @@ def node_parameters(scenario: Scenario, bag_dir: Path) -> Dict[str, Dict]:
                    "reference": _section_values(scenario.reference_params(), "reference"),
                    "pid": _section_values(scenario.pid, "pid"), "ik": _section_values(scenario.ik, "ik"),
                    "wait_for_matches": [f"{topics.TORQUE_CMD}=1", f"{topics.REFERENCE_POSE}=1"], **sched},
-        "mcap_recorder": {"output": str(bag_dir), "realtime_priority": max(priority - 1, 0)},
+        "mcap_recorder": {"output": str(bag_dir), "realtime_priority": max(priority - 1, 0),
+                          "preload_kernels": sched["preload_kernels"]},
     }
 
 
@@ -167,12 +173,19 @@ class GraphRun:
 
     def __init__(self, scenario: Scenario, out_dir: Path, progress: Optional[Callable[[float], None]] = None,
                  domain_id: Optional[int] = None, stall_timeout_s: float = STALL_TIMEOUT_S,
-                 join: bool = False, foxglove_port: Optional[int] = None) -> None:
+                 join: bool = False, foxglove_port: Optional[int] = None, composed: bool = False) -> None:
         """domain_id None: a free domain of its own (locked while the run lasts). join: the
         domain is the user's (their discovery settings are kept, and the run refuses to start
         beside another vuf graph there). foxglove_port: serve the running graph to Foxglove
         on that port (foxglove_bridge, started once arm_sim steps: its subscriptions must not
-        count among the matches arm_sim waits for)."""
+        count among the matches arm_sim waits for). composed: the four nodes in one process
+        (`vuf_bringup.container`), lockstep only (its module says why)."""
+        if composed and scenario.run.mode != "lockstep":
+            raise ValueError(f"a composed graph runs lockstep only; scenario {scenario.name} runs "
+                             f"{scenario.run.mode}: in one thread the recorder's takes queue ahead of the "
+                             f"control chain, and the fail-safes between nodes have nothing to guard "
+                             f"(run it as processes, without --composed)")
+        self.composed = composed
         self.scenario = scenario
         self.join = join
         self.foxglove_port = foxglove_port
@@ -208,27 +221,31 @@ class GraphRun:
         executor.add_node(probe)
         start = time.monotonic()
         try:
-            with _signals_as_interrupt(executor) as loop:
+            with signals_as_interrupt(executor) as loop:
                 if self.join:
                     self._refuse_busy_domain(probe, loop)
-                self._start(env, params, probe, loop, ("mcap_recorder", "impedance_controller", "ik_pid"))
-                sim_time = self._watch_sim_time(probe)
                 # arm_sim's first report (with its first state) proves it runs: it may step (and
                 # freeze) before the probe has discovered its node name
-                self._start(env, params, probe, loop, ("arm_sim",), proven=lambda: sim_time.latest is not None)
+                if self.composed:
+                    sim_time = self._watch_sim_time(probe)
+                    self._start(env, params, probe, loop, NODES, proven=lambda: sim_time.latest is not None)
+                else:
+                    self._start(env, params, probe, loop, ("mcap_recorder", "impedance_controller", "ik_pid"))
+                    sim_time = self._watch_sim_time(probe)
+                    self._start(env, params, probe, loop, ("arm_sim",), proven=lambda: sim_time.latest is not None)
                 self._wait_for_arm_sim(probe, loop, sim_time)
                 counts = self._drain_recorder(probe, loop)
             self._stop_all()
             wall = time.monotonic() - start
             return GraphRunResult(self.bag_dir, wall, self.scenario.steps, counts, dict(self.lost), self.domain_id)
         except KeyboardInterrupt:
-            with _ignoring_stop_signals():
+            with ignoring_stop_signals():
                 stopped = self._stop_all()
             print(f"interrupted: stopped {', '.join(r.name + ' (' + r.signal_used + ')' for r in stopped) or 'no nodes'}"
                   f"; bag so far: {self.bag_dir}", file=sys.stderr)
             raise
         finally:
-            with _ignoring_stop_signals():
+            with ignoring_stop_signals():
                 self._stop_all()
                 executor.shutdown()
                 probe.destroy_node()
@@ -249,7 +266,11 @@ class GraphRun:
             executor.spin_once(timeout_sec=0.05)
 
     def _start(self, env, params, probe, executor, names, proven: Callable[[], bool] = lambda: False) -> None:
-        for name in names:
+        if self.composed:  # arm_sim built last: it steps once the others' endpoints match
+            files = [a for name in names for a in ("--params-file", str(params[name]))]
+            cmd = executable_command(CONTAINER) + list(names) + ["--ros-args"] + files
+            self.processes[CONTAINER] = NodeProcess(f"{CONTAINER} ({', '.join(names)})", cmd, env)
+        for name in () if self.composed else names:
             cmd = executable_command(name) + ["--ros-args", "--params-file", str(params[name])]
             self.processes[name] = NodeProcess(name, cmd, env)
         wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()),
@@ -267,7 +288,7 @@ class GraphRun:
             if code is not None and not (name == allow_finished and code == 0):
                 tail = proc.stderr_tail()
                 self._stop_all()
-                raise NodeDied(name, code, tail)
+                raise NodeDied(proc.name, code, tail)
 
     @staticmethod
     def _watch_sim_time(probe) -> "_SimTimeWatch":
@@ -280,10 +301,13 @@ class GraphRun:
         return watch
 
     def _wait_for_arm_sim(self, probe, executor, sim_time: "_SimTimeWatch") -> None:
-        arm = self.processes["arm_sim"]
+        """Until arm_sim's run is done: its process exits, or (composed) its last report comes,
+        stamped at the end of the run (`_finish`; the periodic ones stop a step short of it)."""
+        arm = self.processes[CONTAINER if self.composed else "arm_sim"]
+        end = self.scenario.steps * self.scenario.run.dt - 0.5 * self.scenario.run.dt
         last_report = 0.0
         seen, moved_at = sim_time.latest, time.monotonic()
-        while arm.poll() is None:
+        while arm.poll() is None and not (self.composed and (sim_time.latest or 0.0) >= end):
             self._check_alive(allow_finished="arm_sim")  # it may finish between the two polls
             executor.spin_once(timeout_sec=0.05)
             if sim_time.latest != seen:
@@ -334,9 +358,10 @@ class GraphRun:
         self.lost = {t: expected - counts.get(t, 0) for t in stepped if counts.get(t, 0) < expected}
         if self.lost:  # nothing lost silently: the run reports it (metrics.json, summary)
             print(f"warning: the recorder holds fewer messages than were published: {self.lost}", file=sys.stderr)
-        result = self.processes["mcap_recorder"].stop()
+        recorder = self.processes[CONTAINER if self.composed else "mcap_recorder"]
+        result = recorder.stop()  # composed: every node, the recorder closing the bag among them
         if result.returncode != 0:
-            raise NodeDied("mcap_recorder", result.returncode, self.processes["mcap_recorder"].stderr_tail())
+            raise NodeDied(recorder.name, result.returncode, recorder.stderr_tail())
         return counts
 
     def _stop_all(self) -> List:
@@ -358,43 +383,3 @@ class _SimTimeWatch:
         if any(status.name == "arm_sim" for status in msg.status):
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.latest = t if self.latest is None else max(self.latest, t)
-
-
-class _InterruptibleExecutor:
-    """The run loop's executor: a stop signal noted by the handler is raised as
-    KeyboardInterrupt here, after spin_once has returned, in our own Python code."""
-
-    def __init__(self, executor, noted: StopSignals) -> None:
-        self.executor, self.noted = executor, noted
-
-    def spin_once(self, timeout_sec: float) -> None:
-        self.executor.spin_once(timeout_sec=timeout_sec)
-        self.check()
-
-    def check(self) -> None:
-        self.noted.check()
-
-
-@contextlib.contextmanager
-def _signals_as_interrupt(executor):
-    """SIGINT and SIGTERM end the run loop with KeyboardInterrupt (`stop_signals`). Python's own
-    handlers replace rclpy's, which would shut the probe's context down first: a call on it
-    could then fail with an RCLError instead (exit code 1, not 130) and skip the orderly stop.
-    Yields the executor the loop must spin. Main thread only."""
-    with deferred_stop_signals() as noted:
-        yield _InterruptibleExecutor(executor, noted)
-
-
-@contextlib.contextmanager
-def _ignoring_stop_signals():
-    """Clean-up that a second Ctrl-C or a SIGTERM must not interrupt (it would leave nodes
-    running; SIGKILL still ends it)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous[signal.SIGTERM] or signal.SIG_DFL)
-        signal.signal(signal.SIGINT, previous[signal.SIGINT] or signal.default_int_handler)

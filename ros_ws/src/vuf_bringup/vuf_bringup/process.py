@@ -22,6 +22,7 @@ PACKAGE_OF_EXECUTABLE: Dict[str, str] = {
     "ik_pid": "vuf_controller",
     "mcap_recorder": "vuf_bringup",
     "foxglove_bridge": "vuf_bringup",
+    "vuf_container": "vuf_bringup",
 }
 
 

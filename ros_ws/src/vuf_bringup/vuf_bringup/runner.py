@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Optional
 
-import numpy as np
 import yaml
 
 from .analysis.figures import run_figures
@@ -84,11 +83,15 @@ def prepare_out_dir(out_dir: Path, overwrite: bool) -> Path:
 
 def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: bool = False,
                  progress: Optional[Callable[[float], None]] = None, figures: bool = True,
-                 domain: Optional[Domain] = None, foxglove_port: Optional[int] = None) -> RunOutcome:
+                 domain: Optional[Domain] = None, foxglove_port: Optional[int] = None,
+                 composed: bool = False) -> RunOutcome:
     """domain (ros backend): the ROS domain to run the graph in (None: a free one of its own);
-    foxglove_port: serve the running graph to Foxglove on it."""
+    foxglove_port: serve the running graph to Foxglove on it; composed: the graph's four nodes
+    in one process (lockstep only)."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: expected one of {list(BACKENDS)}")
+    if composed and backend != "ros":
+        raise ValueError("composed: the node graph's nodes in one process; it needs the ros backend")
     out_dir = prepare_out_dir(out_dir, overwrite)
     from .precompile import ensure_compiled
 
@@ -104,10 +107,12 @@ def run_scenario(scenario: Scenario, backend: str, out_dir: Path, overwrite: boo
         from .orchestrator import GraphRun
 
         where = {} if domain is None else {"domain_id": domain.id, "join": not domain.isolated}
-        result = GraphRun(scenario, out_dir, progress, foxglove_port=foxglove_port, **where).run()
+        result = GraphRun(scenario, out_dir, progress, foxglove_port=foxglove_port, composed=composed, **where).run()
     series = load_series(result.bag_dir)
     metrics = run_metrics(scenario, backend, series, result.wall_time_s)
     metrics["recorder_lost"] = dict(getattr(result, "lost", {}) or {})
+    if backend == "ros":
+        metrics["graph"] = "composed" if composed else "processes"
     mode = scenario.run.mode if backend == "ros" else "core"
     metrics.update(health_metrics(arm_sim_report(result.bag_dir), mode))
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

@@ -43,3 +43,43 @@ def deferred_stop_signals() -> Iterator[StopSignals]:
     finally:  # None: the previous handler was not set from Python (rclpy's own)
         signal.signal(signal.SIGTERM, previous[signal.SIGTERM] or signal.SIG_DFL)
         signal.signal(signal.SIGINT, previous[signal.SIGINT] or signal.default_int_handler)
+
+
+class InterruptibleExecutor:
+    """The run loop's executor: a stop signal noted by the handler is raised as
+    KeyboardInterrupt here, after spin_once has returned, in our own Python code."""
+
+    def __init__(self, executor, noted: StopSignals) -> None:
+        self.executor, self.noted = executor, noted
+
+    def spin_once(self, timeout_sec: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_sec)
+        self.check()
+
+    def check(self) -> None:
+        self.noted.check()
+
+
+@contextlib.contextmanager
+def signals_as_interrupt(executor):
+    """SIGINT and SIGTERM end the run loop with KeyboardInterrupt (`stop_signals`). Python's own
+    handlers replace rclpy's, which would shut the probe's context down first: a call on it
+    could then fail with an RCLError instead (exit code 1, not 130) and skip the orderly stop.
+    Yields the executor the loop must spin. Main thread only (the orchestrator's run loop)."""
+    with deferred_stop_signals() as noted:
+        yield InterruptibleExecutor(executor, noted)
+
+
+@contextlib.contextmanager
+def ignoring_stop_signals():
+    """Clean-up that a second Ctrl-C or a SIGTERM must not interrupt (it would leave nodes
+    running; SIGKILL still ends it)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous[signal.SIGTERM] or signal.SIG_DFL)
+        signal.signal(signal.SIGINT, previous[signal.SIGINT] or signal.default_int_handler)

@@ -16,7 +16,7 @@ import os
 import signal
 import sys
 from dataclasses import dataclass, field
-from typing import Callable, List, Optional
+from typing import Callable, List, Optional, Sequence
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,13 @@ class SchedulingParams:
         "description": "SCHED_FIFO priority of all this node's threads, set at start-up (1-99; 0 = the normal "
                        "scheduler). Needs root, CAP_SYS_NICE or an rtprio limit (docker run --cap-add=SYS_NICE); "
                        "if refused, the node warns and runs on the normal scheduler",
+        "read_only": True})
+    preload_kernels: bool = field(default=True, metadata={
+        "unit": "",
+        "description": "load every cached compiled kernel of the node's modules at start-up (~0.5 s of CPU), so "
+                       "that no step waits for one: real time needs it. Off, each kernel loads at its first call "
+                       "(a run calls ~13 of the ~145 cached), which lockstep does not notice: the orchestrator "
+                       "turns it off there",
         "read_only": True})
 
 
@@ -88,21 +95,48 @@ def _warm_kernels(logger) -> None:
         jit.warm()
 
 
+def _preloads(node) -> bool:
+    """Does the node ask for its kernels at start-up (SchedulingParams.preload_kernels)? A node
+    without scheduling parameters (the Foxglove bridge) runs no kernel."""
+    params = getattr(node, "params", None)
+    try:
+        return bool(params["sched"].preload_kernels)
+    except (KeyError, TypeError):
+        return False
+
+
 def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) -> int:
+    return run_nodes([factory], args)
+
+
+def run_nodes(factories: Sequence[Callable[[], object]], args: Optional[List[str]] = None) -> int:
+    """Build the nodes in order and spin them in one executor (one node: its own process; more:
+    manual composition, `vuf_bringup.container`). The process ends when every node has finished
+    or on a stop signal; then each node is closed (a bag, say) and destroyed, in order.
+
+    Several nodes end on SIGINT/SIGTERM all together, between callbacks: a node's own handler (the
+    recorder sets its `finished`) would end that node alone and leave the others spinning."""
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=sys.argv if args is None else args)
-    node = None
+    nodes: List[object] = []
+    stop: List[int] = []
     code = 0
     try:
-        node = factory()
-        _warm_kernels(node.get_logger())
+        for factory in factories:
+            nodes.append(factory())
+            if len(factories) > 1:  # after each node: the recorder's set-up installs its own
+                for sig in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(sig, lambda signum, _frame: stop.append(signum))
+        if any(_preloads(node) for node in nodes):
+            _warm_kernels(nodes[0].get_logger())
         freeze_startup_heap()
         executor = make_executor()
-        executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "finished", False):
+        for node in nodes:
+            executor.add_node(node)
+        while rclpy.ok() and not stop and not all(getattr(n, "finished", False) for n in nodes):
             try:
                 executor.spin_once(timeout_sec=0.1)
             except RuntimeError:
@@ -112,7 +146,7 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
                 if rclpy.ok():
                     raise
                 break
-        code = int(getattr(node, "exit_code", 0))
+        code = max((int(getattr(n, "exit_code", 0)) for n in nodes), default=0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:
@@ -123,7 +157,7 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
         # A second Ctrl-C must not interrupt the clean-up (closing a bag, say); SIGTERM and
         # SIGKILL still end a clean-up that hangs.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        if node is not None:
+        for node in nodes:
             close = getattr(node, "close", None)
             if callable(close):
                 close()

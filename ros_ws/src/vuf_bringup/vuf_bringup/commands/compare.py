@@ -9,7 +9,7 @@ from typing import List
 from .. import scenario as scenarios
 from ..analysis.figures import Run, compare_figure
 from ..runner import ProgressBar, RunOutcome, run_scenario
-from .run import add_scenario_arguments
+from .run import add_scenario_arguments, check_composed
 
 STRATEGIES = ("constant", "vuf_mraic", "ftsmc")
 
@@ -42,13 +42,15 @@ def main(args) -> int:
     if bad or not strategies:
         raise ValueError(f"--strategies {args.strategies!r}: expected a comma-separated subset of {list(STRATEGIES)}")
     base = scenarios.load(args.scenario, args.overrides, duration=args.duration)
+    check_composed(args, base)
     out = args.out or Path("out") / f"compare-{base.name}"
     out.mkdir(parents=True, exist_ok=True)
     outcomes = []
     for strategy in strategies:
         scenario = scenarios.load(args.scenario, args.overrides, strategy=strategy, duration=args.duration)
         bar = ProgressBar(f"{scenario.name}/{strategy}/{args.backend}", scenario.run.duration)
-        outcomes.append(run_scenario(scenario, args.backend, out / strategy, overwrite=args.overwrite, progress=bar))
+        outcomes.append(run_scenario(scenario, args.backend, out / strategy, overwrite=args.overwrite, progress=bar,
+                                     composed=args.composed))
     runs = [Run(o.series, o.scenario.task.f_r, o.scenario.name, o.scenario.controller.strategy) for o in outcomes]
     figure = compare_figure(runs, out / "compare.png", by="strategy")
     table = metrics_table(outcomes)

@@ -18,6 +18,9 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         help="override a scenario value (repeatable), e.g. --set controller.d=350")
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty output directory")
+    parser.add_argument("--composed", action="store_true",
+                        help="ros backend, lockstep: the four nodes composed in one process (vuf_container), "
+                             "~2x faster than four processes; a failing node takes the others with it")
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -49,6 +52,18 @@ def check_port_free(port: int) -> None:
             raise ValueError(f"--foxglove {port}: the port is taken ({exc.strerror}); choose another") from None
 
 
+def check_composed(args, scenario) -> None:
+    """ValueError before anything starts: --composed needs the node graph, in lockstep (the
+    graph checks the mode again: `orchestrator.GraphRun`)."""
+    if not args.composed:
+        return
+    if args.backend != "ros":
+        raise ValueError("--composed composes the node graph's nodes: it needs --backend ros")
+    if scenario.run.mode != "lockstep":
+        raise ValueError(f"--composed runs lockstep only; this scenario runs {scenario.run.mode} "
+                         f"(orchestrator.GraphRun says why): leave out --composed")
+
+
 def main(args) -> int:
     scenario = scenarios.load(args.scenario, args.overrides, strategy=args.strategy, duration=args.duration)
     out = args.out or Path("out") / f"{scenario.name}-{scenario.controller.strategy}-{args.backend}"
@@ -56,6 +71,7 @@ def main(args) -> int:
         if args.backend != "ros":
             raise ValueError("--foxglove serves the node graph: it needs --backend ros")
         check_port_free(args.foxglove)
+    check_composed(args, scenario)
     where = domains.choose(args.domain, args.isolated) if args.backend == "ros" else None
     note = f"node graph in {where.describe()}" if where else "core backend (no ROS graph)"
     bar = ProgressBar(f"{scenario.name}/{scenario.controller.strategy}/{args.backend}", scenario.run.duration,
@@ -63,7 +79,7 @@ def main(args) -> int:
     bar(0.0)  # the domain, before the nodes start: a second terminal can join at once
     try:
         outcome = run_scenario(scenario, args.backend, out, overwrite=args.overwrite, progress=bar, domain=where,
-                               foxglove_port=args.foxglove)
+                               foxglove_port=args.foxglove, composed=args.composed)
     finally:
         if where is not None:
             where.release()
