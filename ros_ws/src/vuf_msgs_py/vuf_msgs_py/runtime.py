@@ -15,6 +15,7 @@ import gc
 import os
 import signal
 import sys
+import time
 from dataclasses import dataclass, field
 from typing import Callable, List, Optional, Sequence
 
@@ -105,6 +106,11 @@ def _preloads(node) -> bool:
         return False
 
 
+# s between two checks of the loop's end (context, stop signal, every node finished): checked
+# after every event they cost ~5 us each, ~30 events a lockstep step
+CHECK_S = 0.02
+
+
 def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) -> int:
     return run_nodes([factory], args)
 
@@ -136,7 +142,13 @@ def run_nodes(factories: Sequence[Callable[[], object]], args: Optional[List[str
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
-        while rclpy.ok() and not stop and not all(getattr(n, "finished", False) for n in nodes):
+        check_at = 0.0
+        while True:
+            now = time.monotonic()
+            if now >= check_at:
+                if not rclpy.ok() or stop or all(getattr(n, "finished", False) for n in nodes):
+                    break
+                check_at = now + CHECK_S
             try:
                 executor.spin_once(timeout_sec=0.1)
             except RuntimeError:
