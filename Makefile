@@ -31,7 +31,7 @@ $(STAMP): requirements.lock $(PKG_FILES)
 	touch $@
 
 demo: $(STAMP)
-	$(BIN)/vuf compare incline --strategies constant,ftsmc,vuf_mraic --backend ros --out $(OUT) --overwrite
+	$(BIN)/vuf compare incline --strategies constant,ftsmc,vuf_mraic --backend ros --composed --out $(OUT) --overwrite
 
 # Two workers: most of the suite waits (node start-up and discovery, lockstep hops, real-time
 # runs) rather than computes. Whole files per worker (loadfile): module fixtures run once, and

@@ -120,3 +120,17 @@ def test_a_killed_container_fails_the_run_naming_it(tmp_path, ros_domain, node_c
     assert proc.returncode != 0
     assert f"node '{CONTAINER} ({', '.join(NODES)})' died (exit code -9)" in stderr, stderr[-2000:]
     assert len(list(BagReader(out / "bag").raw_messages())) > 0, "the bag written so far opens"
+
+
+def test_the_compare_table_says_which_graph_ran():
+    from types import SimpleNamespace
+
+    from vuf_bringup.commands.compare import metrics_table
+
+    force = dict.fromkeys(("steady_state_error_N", "rms_error_N", "max_abs_error_N", "overshoot_N",
+                           "settling_time_s"), 0.0)
+    runs = [SimpleNamespace(metrics={"strategy": "vuf_mraic", "backend": backend, "real_time_factor": 1.0,
+                                     "force": force, **extra})
+            for backend, extra in (("ros", {"graph": "composed"}), ("ros", {"graph": "processes"}), ("core", {}))]
+    rows = metrics_table(runs).splitlines()[2:]
+    assert [row.split(" | ")[1] for row in rows] == ["ros (composed)", "ros", "core"]

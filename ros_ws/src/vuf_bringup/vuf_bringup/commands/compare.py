@@ -30,7 +30,8 @@ def metrics_table(outcomes: List[RunOutcome]) -> str:
             "|---|---|---|---|---|---|---|---|"]
     for o in outcomes:
         m, f = o.metrics, o.metrics["force"]
-        rows.append(f"| {m['strategy']} | {m['backend']} | {cell(f['steady_state_error_N'])} | {cell(f['rms_error_N'])} | "
+        backend = m["backend"] + (" (composed)" if m.get("graph") == "composed" else "")
+        rows.append(f"| {m['strategy']} | {backend} | {cell(f['steady_state_error_N'])} | {cell(f['rms_error_N'])} | "
                     f"{cell(f['max_abs_error_N'])} | {cell(f['overshoot_N'])} | {cell(f['settling_time_s'], '{:.2f}')} | "
                     f"{cell(m['real_time_factor'], '{:.1f}')} |")
     return "\n".join(rows) + "\n"
