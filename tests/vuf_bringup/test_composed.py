@@ -18,7 +18,7 @@ from vuf_bringup import scenario as scenarios
 from vuf_bringup.bag.reader import BagReader
 from vuf_bringup.core_backend import run_core
 from vuf_bringup.orchestrator import CONTAINER, NODES, STEPPED_TOPICS, GraphRun
-from vuf_bringup.runner import run_scenario
+from vuf_bringup.runner import run_scenario, summary
 from vuf_msgs_py import topics
 
 BIN = Path(sys.executable).parent
@@ -40,6 +40,7 @@ def test_composed_bag_equals_the_core_backend(overrides, tmp_path, ros_domain):
     metrics = json.loads((tmp_path / "composed" / "metrics.json").read_text())
     assert metrics["graph"] == "composed" and metrics["backend"] == "ros" and metrics["recorder_lost"] == {}
     assert metrics["protective_stops"] == 0
+    assert "backend ros (composed: one process)" in summary(outcome).splitlines()[0]
 
 
 def test_a_composed_graph_refuses_real_time(tmp_path):

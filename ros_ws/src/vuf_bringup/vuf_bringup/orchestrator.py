@@ -7,13 +7,15 @@ message of the run is published to a reader that is not there yet. Its gate sees
 endpoints' matches, as each writer sees its readers: started with the others, arm_sim stepped
 while ik_pid's torque writer and arm_sim's reader had matched on one side only, and the first
 torque was lost (1 missed command, a 20 s wait, in 2 of 4 runs). Composed, the nodes are all
-built before the first spin and their endpoints are in one participant: no such loss was seen. arm_sim exits when the
-scenario's sim duration is done; the recorder is stopped once it holds every message, then
-the rest. If any node dies, the others are stopped within seconds and the run fails naming
-the node and the tail of its stderr (composed: the container, which holds them all). SIGINT (or SIGTERM) to the orchestrator stops every node
-within 3 s (SIGINT to all at once, then SIGTERM, then SIGKILL) and re-raises KeyboardInterrupt;
-the recorder, stopped with SIGINT, closes the bag completely (summary and metadata.yaml). A
-second Ctrl-C or a SIGTERM during that clean-up is ignored, so it cannot leave nodes behind.
+built before the first spin and their endpoints are in one participant: no such loss was seen.
+arm_sim exits when the scenario's sim duration is done (composed: its last report says so); the
+recorder is stopped once it holds every message, then the rest. If any node dies, the others
+are stopped within seconds and the run fails naming the node and the tail of its stderr
+(composed: the container, which holds them all). SIGINT (or SIGTERM) to the orchestrator stops
+every node within 3 s (SIGINT to all at once, then SIGTERM, then SIGKILL) and re-raises
+KeyboardInterrupt; the recorder, stopped with SIGINT, closes the bag completely (summary and
+metadata.yaml). A second Ctrl-C or a SIGTERM during that clean-up is ignored, so it cannot
+leave nodes behind.
 """
 from __future__ import annotations
 
@@ -270,9 +272,10 @@ class GraphRun:
             files = [a for name in names for a in ("--params-file", str(params[name]))]
             cmd = executable_command(CONTAINER) + list(names) + ["--ros-args"] + files
             self.processes[CONTAINER] = NodeProcess(f"{CONTAINER} ({', '.join(names)})", cmd, env)
-        for name in () if self.composed else names:
-            cmd = executable_command(name) + ["--ros-args", "--params-file", str(params[name])]
-            self.processes[name] = NodeProcess(name, cmd, env)
+        else:
+            for name in names:
+                cmd = executable_command(name) + ["--ros-args", "--params-file", str(params[name])]
+                self.processes[name] = NodeProcess(name, cmd, env)
         wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()),
                        proven=proven)
 

@@ -163,7 +163,8 @@ def summary(outcome: RunOutcome) -> str:
     def num(v, unit="", fmt="{:.4f}", none="n/a (run too short)"):
         return none if v is None else fmt.format(v) + unit
 
-    lines = [f"scenario {m['scenario']}  strategy {m['strategy']}  backend {m['backend']}",
+    graph = " (composed: one process)" if m.get("graph") == "composed" else ""
+    lines = [f"scenario {m['scenario']}  strategy {m['strategy']}  backend {m['backend']}{graph}",
              f"  {m['duration_s']:.2f} s sim in {m['wall_time_s']:.2f} s wall ({num(m['real_time_factor'], 'x', '{:.1f}')})",
              f"  force source          {m.get('force_source', '/ft_sensor/wrench')}"
              + ("  (true contact force)" if m.get("force_measured") else ""),
