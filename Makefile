@@ -42,10 +42,11 @@ TEST_WORKERS ?= 2
 # 50 s with 2 threads, 21 s with 1, at load 4.8)
 test: export OPENBLAS_NUM_THREADS ?= 1
 
+# --durations: the 25 slowest tests close the output, where the suite's time goes (docs/benchmarks.md)
 test: $(STAMP)
 	# a kernel edited since the set-up compiles here, once, not inside a timed test
 	$(BIN)/python -m vuf_bringup.precompile
-	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile --durations=25
 
 bench: $(STAMP)
 	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

@@ -6,6 +6,7 @@ SIGINT, then SIGTERM, then SIGKILL (each with a timeout) and reaped, so none out
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -83,7 +84,8 @@ class NodeProcess:
                  cwd: Optional[str] = None, stdout_path: Optional[str] = None) -> None:
         self.name = name
         self.cmd = list(cmd)
-        self._stderr = tempfile.NamedTemporaryFile(prefix=f"vuf-{name}-", suffix=".stderr", delete=False)
+        slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_")  # "vuf_container (a, b)": no spaces in a path
+        self._stderr = tempfile.NamedTemporaryFile(prefix=f"vuf-{slug}-", suffix=".stderr", delete=False)
         self._stdout = open(stdout_path, "wb") if stdout_path else subprocess.DEVNULL
         self.popen = subprocess.Popen(self.cmd, env=dict(env), cwd=cwd, stdin=subprocess.DEVNULL,
                                       stdout=self._stdout, stderr=self._stderr,
