@@ -4,8 +4,8 @@ them in `vuf_container`; this bench times the loop alone and the process's CPU p
 The node graph in lockstep is CPU-bound on rclpy's and Fast DDS's hand-over of each message
 between processes (~85 us of the reader's CPU and ~88 us of the writer's per message on the
 2-core VM; docs/benchmarks.md, bench_loop_rtf). This bench runs the same node classes
-(McapRecorderNode, ImpedanceControllerNode, IkPidNode, ArmSimNode) with the orchestrator's
-parameters in one process and one EventsExecutor, as ROS 2's manual composition does, so every
+(`vuf_bringup.container.node_factories`, in the orchestrator's order) with its parameters in
+one process and one EventsExecutor, as ROS 2's manual composition does, so every
 message is delivered within the process. It reports the lockstep loop's RTF, the RTF all in
 (imports excluded; rclpy.init, the nodes' set-up, the drain and the bag's close included) and
 whether every stepped topic's messages equal a core run's, byte for byte with their log times.
@@ -32,18 +32,13 @@ from pathlib import Path
 import rclpy
 from rclpy.experimental import EventsExecutor
 
-from vuf_arm_sim.arm_sim_node import ArmSimNode
 from vuf_bringup import scenario as scenarios
 from vuf_bringup.bag.reader import BagReader
 from vuf_bringup.core_backend import run_core
 from vuf_bringup.domain import lock_free_domain
-from vuf_bringup.mcap_recorder_node import McapRecorderNode
-from vuf_bringup.orchestrator import STEPPED_TOPICS, node_environment, node_parameters, write_params_files
-from vuf_controller.ik_pid_node import IkPidNode
-from vuf_controller.impedance_controller_node import ImpedanceControllerNode
+from vuf_bringup.container import node_factories
+from vuf_bringup.orchestrator import NODES, STEPPED_TOPICS, node_environment, node_parameters, write_params_files
 from vuf_msgs_py import jit, topics
-
-NODES = ("mcap_recorder", "impedance_controller", "ik_pid", "arm_sim")  # arm_sim last, as the orchestrator
 
 
 def composed_run(sc, out: Path, domain_id: int) -> dict:
@@ -57,12 +52,11 @@ def composed_run(sc, out: Path, domain_id: int) -> dict:
     rclpy.init(args=args, domain_id=domain_id)  # the nodes take the default context
     nodes = []
     try:
-        for cls in (McapRecorderNode, ImpedanceControllerNode, IkPidNode):
-            nodes.append(cls())
+        for factory in node_factories(list(NODES)):  # the container's classes, arm_sim last
+            nodes.append(factory())
         if sc.run.mode == "realtime":  # as the orchestrator sets preload_kernels
             jit.warm()
-        arm = ArmSimNode()
-        nodes.append(arm)
+        arm = nodes[-1]
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
