@@ -49,3 +49,33 @@ def test_a_publish_that_fails_on_a_live_context_still_fails_the_node(ros_domain)
     done = _run("live")
     assert done.returncode != 0, done.stderr
     assert "Traceback" in done.stderr
+
+
+COMPOSED = textwrap.dedent("""
+    import sys
+    from rclpy.node import Node
+    from vuf_msgs_py.runtime import run_nodes
+
+    class Failing(Node):  # ends itself with an exit code, as ik_pid does on a bad robot description
+        def __init__(self):
+            super().__init__("failing")
+            self.finished, self.exit_code = False, 0
+            self.create_timer(0.05, self.fail)
+
+        def fail(self):
+            self.finished, self.exit_code = True, 3
+
+    class Running(Node):  # never finishes on its own, as the controller
+        def __init__(self):
+            super().__init__("running")
+
+    sys.exit(run_nodes([Running, Failing], ["composed"]))
+""")
+
+
+def test_a_composed_node_that_fails_ends_its_process_with_its_code(ros_domain):
+    """In one process a node that fails must end the process, as its own process would have
+    exited: the others would otherwise spin on and the failure show only as a stall."""
+    done = subprocess.run([sys.executable, "-c", COMPOSED], capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ))
+    assert done.returncode == 3, done.stderr

@@ -106,6 +106,11 @@ def _preloads(node) -> bool:
         return False
 
 
+def _ended(nodes) -> bool:
+    finished = [getattr(n, "finished", False) for n in nodes]
+    return all(finished) or any(f and getattr(n, "exit_code", 0) for f, n in zip(finished, nodes))
+
+
 # s between two checks of the loop's end (context, stop signal, every node finished): checked
 # after every event they cost ~5 us each, ~30 events a lockstep step
 CHECK_S = 0.02
@@ -117,8 +122,10 @@ def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) ->
 
 def run_nodes(factories: Sequence[Callable[[], object]], args: Optional[List[str]] = None) -> int:
     """Build the nodes in order and spin them in one executor (one node: its own process; more:
-    manual composition, `vuf_bringup.container`). The process ends when every node has finished
-    or on a stop signal; then each node is closed (a bag, say) and destroyed, in order.
+    manual composition, `vuf_bringup.container`). The process ends when every node has finished,
+    when one fails (finished with a nonzero `exit_code`: its own process would have exited with
+    it) or on a stop signal; then each node is closed (a bag, say) and destroyed, in order, and
+    the process exits with the largest exit code.
 
     Several nodes end on SIGINT/SIGTERM all together, between callbacks: a node's own handler (the
     recorder sets its `finished`) would end that node alone and leave the others spinning."""
@@ -146,7 +153,7 @@ def run_nodes(factories: Sequence[Callable[[], object]], args: Optional[List[str
         while True:
             now = time.monotonic()
             if now >= check_at:
-                if not rclpy.ok() or stop or all(getattr(n, "finished", False) for n in nodes):
+                if not rclpy.ok() or stop or _ended(nodes):
                     break
                 check_at = now + CHECK_S
             try:
