@@ -18,7 +18,8 @@ fail-safes between nodes (arm_sim holding its last torque, then a protective sto
 goes quiet) have nothing to guard here; `vuf run --composed` runs lockstep only for that reason
 and because a single thread serves the recorder's takes ahead of the control chain's callbacks
 (real time was measured no better composed). The process ends on SIGINT/SIGTERM (every node
-closed, the bag completely) or when every node has finished.
+closed, the bag completely), when every node has finished, or when one fails (finished with an
+exit code, which the process then exits with).
 """
 from __future__ import annotations
 
