@@ -106,10 +106,15 @@ def test_a_node_says_once_that_it_compiles_else_loads_the_cache(monkeypatch):
     runtime._warm_kernels(logger)
     assert logger.lines == ["compiling 3 numba kernels (first run after install): the first steps wait for it "
                             "(make setup compiles at install)"] and warmed == []
+    logger = Logger()
+    runtime._warm_kernels(logger, preload=False)  # lockstep: said all the same, never silent
+    assert len(logger.lines) == 1 and logger.lines[0].startswith("compiling 3") and warmed == []
     monkeypatch.setattr(jit, "compile_note", lambda: "")
     logger = Logger()
     runtime._warm_kernels(logger)
     assert logger.lines == [] and warmed == [1], "warm: the cached code is loaded before the first message"
+    runtime._warm_kernels(logger, preload=False)
+    assert logger.lines == [] and warmed == [1], "not preloaded: each kernel loads at its first call"
 
 
 def test_the_cache_directory_follows_every_kernel_source(tmp_path, monkeypatch):
@@ -207,7 +212,10 @@ from rclpy.node import Node
 from vuf_msgs_py import runtime
 from vuf_msgs_py.runtime import SchedulingParams
 
-runtime._warm_kernels = lambda logger: print("preloaded")
+from vuf_msgs_py import jit
+
+jit.warm = lambda: print("preloaded") or {}
+jit.compile_note = lambda: ""  # a warm cache: only preload_kernels decides
 
 def node(name, preload):
     class Done(Node):

@@ -84,15 +84,16 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
-def _warm_kernels(logger) -> None:
-    """Say once that the kernels will compile at the first message (a cold cache), else load
-    the cached code now: the first step of a real-time run must not wait for it."""
+def _warm_kernels(logger, preload: bool = True) -> None:
+    """Say once that the kernels will compile at the first message (a cold cache: said with or
+    without `preload`, ~25 ms to find out), else, if `preload`, load the cached code now: the
+    first step of a real-time run must not wait for it."""
     from . import jit
 
     note = jit.compile_note()
     if note:
         logger.info(f"{note}: the first steps wait for it (make setup compiles at install)")
-    else:
+    elif preload:
         jit.warm()
 
 
@@ -143,8 +144,7 @@ def run_nodes(factories: Sequence[Callable[[], object]], args: Optional[List[str
             if len(factories) > 1:  # after each node: the recorder's set-up installs its own
                 for sig in (signal.SIGINT, signal.SIGTERM):
                     signal.signal(sig, lambda signum, _frame: stop.append(signum))
-        if any(_preloads(node) for node in nodes):
-            _warm_kernels(nodes[0].get_logger())
+        _warm_kernels(nodes[0].get_logger(), preload=any(_preloads(node) for node in nodes))
         freeze_startup_heap()
         executor = make_executor()
         for node in nodes:

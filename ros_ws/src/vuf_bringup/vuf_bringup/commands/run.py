@@ -20,7 +20,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty output directory")
     parser.add_argument("--composed", action="store_true",
                         help="ros backend, lockstep: the four nodes composed in one process (vuf_container), "
-                             "~2x faster than four processes; a failing node takes the others with it")
+                             "1.5-1.7x faster than four processes here; a failing node takes the others with it")
 
 
 def register(parser: argparse.ArgumentParser) -> None:
