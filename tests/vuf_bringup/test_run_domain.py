@@ -37,6 +37,13 @@ def wait_for_text(path: Path, text: str, proc, timeout: float = 60.0) -> str:
     return path.read_text()
 
 
+def _state(echo: subprocess.CompletedProcess) -> dict:
+    """The first echoed /impedance/state by its labels (dim[i].label names data[i])."""
+    msg = yaml.safe_load(echo.stdout.split("---\n")[0])
+    assert msg, echo.stderr
+    return {d["label"]: v for d, v in zip(msg["layout"]["dim"], msg["data"])}
+
+
 def test_second_terminal_lists_and_tunes_the_running_graph(ros_domain, stop_vuf_run, tmp_path):
     assert os.environ["ROS_DOMAIN_ID"] == str(ros_domain)
     proc, _out, err = start_run(tmp_path, "run", "--duration", "120")
@@ -51,15 +58,18 @@ def test_second_terminal_lists_and_tunes_the_running_graph(ros_domain, stop_vuf_
                 break
             assert proc.poll() is None and time.monotonic() < deadline, (nodes, err.read_text())
         wait_for_text(err, " 0 % (", proc)
+        # the loop is stepping, past the F/T zeroing window (50 samples, 0.1 s of sim time): the
+        # states of that window carry the d of the controller's start, whatever the parameter
+        # says since (seen once in a fresh-clone CI at 906f00f+: t = 0, d = 40 after d := 60)
+        while _state(vuf("topic", "echo", "/impedance/state", "--once", "--timeout", "60"))["t"] <= 0.2:
+            assert proc.poll() is None and time.monotonic() < deadline, err.read_text()
         changed = vuf("param", "set", "/impedance_controller", "d", "60.0")
         assert (changed.returncode, changed.stdout) == (0, "Set parameter successful\n"), changed.stderr
         got = vuf("param", "get", "/impedance_controller", "d")
         assert got.stdout == "Double value is: 60.0\n", got
         # the running loop uses it: the next labelled states carry d = 60 (dim[i].label names data[i])
-        echo = vuf("topic", "echo", "/impedance/state", "--once", "--timeout", "60")
-        state = yaml.safe_load(echo.stdout.split("---\n")[0])
-        labels = [d["label"] for d in state["layout"]["dim"]]
-        assert state["data"][labels.index("d")] == 60.0, state
+        state = _state(vuf("topic", "echo", "/impedance/state", "--once", "--timeout", "60"))
+        assert state["d"] == 60.0, state
         # a second graph in the same domain is refused, naming the domain
         # a hang guard, not a timing bound: the refusal takes ~8-12 s on a quiet machine (start-up,
         # discovery of the first graph, teardown) and over 60 s beside two busy loops and a graph
