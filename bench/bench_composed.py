@@ -39,6 +39,7 @@ from vuf_bringup.domain import lock_free_domain
 from vuf_bringup.container import node_factories
 from vuf_bringup.orchestrator import NODES, STEPPED_TOPICS, node_environment, node_parameters, write_params_files
 from vuf_msgs_py import jit, topics
+from vuf_msgs_py.runtime import CHECK_S, Slices
 
 
 def composed_run(sc, out: Path, domain_id: int) -> dict:
@@ -57,12 +58,13 @@ def composed_run(sc, out: Path, domain_id: int) -> dict:
         if sc.run.mode == "realtime":  # as the orchestrator sets preload_kernels
             jit.warm()
         arm = nodes[-1]
+        slices = Slices(nodes[0], CHECK_S)  # as run_nodes spins the container
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
         stepping, cpu = time.monotonic(), _cpu_s()
         while not arm.finished:
-            executor.spin_once(timeout_sec=0.1)
+            slices.spin(executor)
         stepped, cpu = time.monotonic(), _cpu_s() - cpu
         recorder = nodes[0]
         deadline = time.monotonic() + 30.0

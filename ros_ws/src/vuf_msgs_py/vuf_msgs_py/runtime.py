@@ -1,7 +1,7 @@
 """The one way our nodes run: the Jazzy shutdown idiom with a persistent executor.
 
-``spin_once`` in a ``while rclpy.ok()`` loop exits cleanly on shutdown (the EventsExecutor of
-the PyPI wheel does not); SIGINT/SIGTERM raise ExternalShutdownException or
+Spinning in bounded slices (`Slices`) in a ``while rclpy.ok()`` loop exits cleanly on
+shutdown (``spin()`` of the PyPI wheel's EventsExecutor does not); SIGINT/SIGTERM raise ExternalShutdownException or
 KeyboardInterrupt, both end the node quietly, and a node may end its own run by setting
 ``node.finished`` (arm_sim does at the end of the scenario's duration).
 
@@ -15,7 +15,6 @@ import gc
 import os
 import signal
 import sys
-import time
 from dataclasses import dataclass, field
 from typing import Callable, List, Optional, Sequence
 
@@ -73,8 +72,8 @@ def freeze_startup_heap() -> None:
 
 def make_executor():
     """The executor our nodes spin: rclpy's EventsExecutor (about twice as fast per message as
-    the SingleThreadedExecutor here, measured in docs/benchmarks.md), driven by spin_once so that
-    it returns on shutdown; VUF_EXECUTOR=single selects the SingleThreadedExecutor."""
+    the SingleThreadedExecutor here, measured in docs/benchmarks.md), driven in `Slices` so that it
+    returns on shutdown; VUF_EXECUTOR=single selects the SingleThreadedExecutor."""
     if os.environ.get("VUF_EXECUTOR", "events") == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -113,8 +112,37 @@ def _ended(nodes) -> bool:
 
 
 # s between two checks of the loop's end (context, stop signal, every node finished): checked
-# after every event they cost ~5 us each, ~30 events a lockstep step
+# after every event they cost ~5 us each, ~30 events a lockstep step; a stop waits up to this
 CHECK_S = 0.02
+
+
+class Slices:
+    """Spin an executor in slices of about `seconds` each, so that a loop around it can check its
+    end (a stop signal, the nodes finished) between slices.
+
+    Not ``spin_once`` in a loop: the wheel's EventsExecutor calls ``Context.ok()`` (Python, a
+    lock) and releases and retakes the GIL around every event there, ~12 % of a composed lockstep
+    step (py-spy); a composed run steps ~12 % faster in slices (docs/benchmarks.md). Not a
+    timeout alone either: while events keep coming (a lockstep chain), that executor's
+    ``spin_until_future_complete`` does not return at its timeout. So a steady-clock timer on
+    `node` completes each slice's Future; the timeout still ends a slice when nothing else runs."""
+
+    def __init__(self, node, seconds: float) -> None:
+        from rclpy.clock import Clock, ClockType
+
+        self.seconds = seconds
+        self._future = None
+        node.create_timer(seconds, self._end_slice, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _end_slice(self) -> None:
+        if self._future is not None and not self._future.done():
+            self._future.set_result(None)
+
+    def spin(self, executor) -> None:
+        from rclpy.task import Future
+
+        self._future = Future()  # a new one each slice: the wheel's executor adds a done-callback to it
+        executor.spin_until_future_complete(self._future, timeout_sec=self.seconds)
 
 
 def run_node(factory: Callable[[], object], args: Optional[List[str]] = None) -> int:
@@ -146,18 +174,13 @@ def run_nodes(factories: Sequence[Callable[[], object]], args: Optional[List[str
                     signal.signal(sig, lambda signum, _frame: stop.append(signum))
         _warm_kernels(nodes[0].get_logger(), preload=any(_preloads(node) for node in nodes))
         freeze_startup_heap()
+        slices = Slices(nodes[0], CHECK_S)  # its timer is the first node's (destroyed with it)
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
-        check_at = 0.0
-        while True:
-            now = time.monotonic()
-            if now >= check_at:
-                if not rclpy.ok() or stop or _ended(nodes):
-                    break
-                check_at = now + CHECK_S
+        while rclpy.ok() and not stop and not _ended(nodes):
             try:
-                executor.spin_once(timeout_sec=0.1)
+                slices.spin(executor)
             except RuntimeError:
                 # rclpy's handler shuts the context down on SIGINT/SIGTERM from its own thread, so
                 # a callback already running can still publish into it (rclpy's RCLError "publisher's
