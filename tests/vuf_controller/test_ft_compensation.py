@@ -181,3 +181,24 @@ def test_reported_bias_and_weight_are_the_estimates_turned_into_base_axes():
         np.testing.assert_allclose(out.bias, np.concatenate((R @ bias[:3], R @ bias[3:])), atol=1e-13)
         np.testing.assert_allclose(out.weight, np.concatenate((R @ w_g[:3], R @ w_g[3:])), atol=1e-13)
         np.testing.assert_allclose(ft.tool_weight(params, R), w_g, atol=1e-13)
+
+
+@pytest.mark.parametrize("strategy", ["constant", "vuf_mraic", "ftsmc"])
+def test_a_change_during_the_zeroing_window_shows_in_its_labels(strategy):
+    """/impedance/state during the window carries the parameters in force, not the start's
+    (a `ros2 param set` in the first 0.1 s of a run showed the old d and f_r until the window
+    ended); after the window the strategy's own d and k take over."""
+    from dataclasses import replace
+
+    stage = ImpedanceStage(ControllerParams(strategy=strategy, d=40.0, k=0.0, f_r=5.0),
+                           ft_params=FtParams(zero_samples=10))
+    before = [stage.step(i * DT, 0.0, DT) for i in range(3)]
+    assert [(v["d"], v["k"], v["f_r"], v["e"]) for v in before] == [(40.0, 0.0, 5.0, 5.0)] * 3
+    stage.params = replace(stage.params, d=60.0, k=10.0, f_r=7.0)
+    during = [stage.step(i * DT, 0.0, DT) for i in range(3, 9)]
+    assert all(v["ft_zeroing"] == 1.0 and v["delta_x"] == 0.0 for v in during)
+    assert [(v["d"], v["k"], v["f_r"], v["e"]) for v in during] == [(60.0, 10.0, 7.0, 7.0)] * 6
+    after = [stage.step(i * DT, 0.0, DT) for i in range(9, 14)]
+    assert after[-1]["ft_zeroing"] == 0.0 and after[-1]["f_r"] == 7.0
+    if strategy == "constant":  # the strategy's d and k are its parameters
+        assert (after[-1]["d"], after[-1]["k"]) == (60.0, 10.0)

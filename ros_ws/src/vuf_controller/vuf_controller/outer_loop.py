@@ -103,6 +103,7 @@ class ImpedanceStage:
         self.guard = safety.SafetyState()
         self.values = _rest_values(params)  # the last output (the template while retracting)
         self.values.update(ft_zeroing=float(self.ft_state.pending > 0))
+        self._stepped = False  # has the strategy made a step (its d and k, not the parameters')?
 
     @property
     def params(self) -> ControllerParams:
@@ -158,6 +159,7 @@ class ImpedanceStage:
             self.state, out = strategies.step(self.state, inputs, self.params, dt)
         except (ArithmeticError, ValueError):  # a corrupted state (ftsmc's table lookup raises on NaN)
             return self._numerical_fault(t)
+        self._stepped = True
         values = self._strategy_values(t, out, reason)
         limit = self.params.delta_x_limit
         if not math.isfinite(sum(values.values())) or not -limit <= values["delta_x"] <= limit:
@@ -185,6 +187,7 @@ class ImpedanceStage:
         # what supervise returns for a good sample below f_max and f_rate_max, no fault, not stale
         self.guard = replace(self.guard, f_held=f, t_good=t, t_seen=t)
         self.state = state
+        self._stepped = True
         self.values = self._strategy_values(t, out, "")
 
     def drop(self, reason: str) -> None:
@@ -222,9 +225,14 @@ class ImpedanceStage:
         return safety.status(self.guard, t, self.safety_params)
 
     def _holding(self, t: float, f: float, reason: str) -> Dict[str, float]:
-        """A sample of a zeroing window: the strategy is not stepped, Δx stays where it is."""
+        """A sample of a zeroing window: the strategy is not stepped, Δx stays where it is. The
+        labels are the parameters in force (f_r; d, k and the strategy until its first step), so
+        that a change made during the window shows at once, as it does after it."""
         values = dict(self.values)
-        values.update(t=t, delta_xd=0.0, f=f, e=values["f_r"] - f, f_dot=0.0, ec=0.0,
+        p = self.params
+        if not self._stepped:
+            values.update(d=p.d, k=p.k, strategy_id=float(STRATEGY_IDS[p.strategy]))
+        values.update(t=t, delta_xd=0.0, f=f, f_r=p.f_r, e=p.f_r - f, f_dot=0.0, ec=0.0,
                       input_ok=0.0 if reason else 1.0, stale=0.0, fault=float(bool(self.guard.fault)),
                       dropped=float(self.guard.dropped), **self._ft_values)
         self.values = values
