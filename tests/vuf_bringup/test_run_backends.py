@@ -181,6 +181,10 @@ def test_killed_node_fails_the_run(victim, tmp_path, ros_domain, node_children, 
         stop_vuf_run(proc)
     assert proc.returncode != 0
     assert f"node '{victim}' died" in stderr, stderr[-2000:]
+    log = out / "logs" / f"{victim}.log"  # the dead node's whole log stays with the run, named
+    assert f"(the whole log: {log})" in stderr, stderr[-2000:]
+    logs = {name: (out / "logs" / f"{name}.log").read_text() for name in pids}
+    assert all("[INFO]" in text for text in logs.values()), logs  # every node's log, not the victim's alone
     for node, pid in pids.items():  # every node was stopped and reaped
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)

@@ -63,8 +63,10 @@ class RunStalled(RuntimeError):
 
 
 class NodeDied(RuntimeError):
-    def __init__(self, node: str, code: Optional[int], stderr_tail: str) -> None:
-        super().__init__(f"node {node!r} died (exit code {code}) during the run; last stderr lines:\n{stderr_tail}")
+    def __init__(self, node: str, code: Optional[int], stderr_tail: str, log: Optional[Path] = None) -> None:
+        whole = f" (the whole log: {log})" if log is not None else ""
+        super().__init__(f"node {node!r} died (exit code {code}) during the run; last stderr lines{whole}:\n"
+                         f"{stderr_tail}")
         self.node = node
         self.code = code
 
@@ -267,21 +269,27 @@ class GraphRun:
                                  f"graph is there; stop it, or choose another domain (--domain N, --isolated)")
             executor.spin_once(timeout_sec=0.05)
 
+    def _log(self, name: str) -> Path:
+        """Where a process's stderr (its node's log) goes: the run's logs/, kept with the bag."""
+        return self.out_dir / "logs" / f"{name}.log"
+
     def _start(self, env, params, probe, executor, names, proven: Callable[[], bool] = lambda: False) -> None:
         if self.composed:  # arm_sim built last: it steps once the others' endpoints match
             files = [a for name in names for a in ("--params-file", str(params[name]))]
             cmd = executable_command(CONTAINER) + list(names) + ["--ros-args"] + files
-            self.processes[CONTAINER] = NodeProcess(f"{CONTAINER} ({', '.join(names)})", cmd, env)
+            self.processes[CONTAINER] = NodeProcess(f"{CONTAINER} ({', '.join(names)})", cmd, env,
+                                                    stderr_path=self._log(CONTAINER))
         else:
             for name in names:
                 cmd = executable_command(name) + ["--ros-args", "--params-file", str(params[name])]
-                self.processes[name] = NodeProcess(name, cmd, env)
+                self.processes[name] = NodeProcess(name, cmd, env, stderr_path=self._log(name))
         wait_for_nodes(probe, executor, names, timeout=60.0, processes=list(self.processes.values()),
                        proven=proven)
 
     def _start_foxglove(self) -> None:
         cmd = executable_command("foxglove_bridge") + ["--ros-args", "-p", f"port:={self.foxglove_port}"]
-        self.processes["foxglove_bridge"] = NodeProcess("foxglove_bridge", cmd, self._env)
+        self.processes["foxglove_bridge"] = NodeProcess("foxglove_bridge", cmd, self._env,
+                                                        stderr_path=self._log("foxglove_bridge"))
         print(f"foxglove: serving the graph at ws://127.0.0.1:{self.foxglove_port} (Foxglove: Open connection, "
               f"Foxglove WebSocket; layout docs/foxglove/vuf-force.json)", file=sys.stderr, flush=True)
 
@@ -291,7 +299,7 @@ class GraphRun:
             if code is not None and not (name == allow_finished and code == 0):
                 tail = proc.stderr_tail()
                 self._stop_all()
-                raise NodeDied(proc.name, code, tail)
+                raise NodeDied(proc.name, code, tail, proc.stderr_path)
 
     @staticmethod
     def _watch_sim_time(probe) -> "_SimTimeWatch":
@@ -364,7 +372,7 @@ class GraphRun:
         recorder = self.processes[CONTAINER if self.composed else "mcap_recorder"]
         result = recorder.stop()  # composed: every node, the recorder closing the bag among them
         if result.returncode != 0:
-            raise NodeDied(recorder.name, result.returncode, recorder.stderr_tail())
+            raise NodeDied(recorder.name, result.returncode, recorder.stderr_tail(), recorder.stderr_path)
         return counts
 
     def _stop_all(self) -> List:

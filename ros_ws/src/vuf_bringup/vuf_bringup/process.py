@@ -78,14 +78,23 @@ class StopResult:
 
 
 class NodeProcess:
-    """One node (or any command) as a child process with its stderr captured to a file."""
+    """One node (or any command) as a child process with its stderr captured to a file:
+    `stderr_path` (kept: a run's logs/), else a temporary file whose text is read back and the
+    file removed once the process is stopped."""
 
     def __init__(self, name: str, cmd: Sequence[str], env: Mapping[str, str],
-                 cwd: Optional[str] = None, stdout_path: Optional[str] = None) -> None:
+                 cwd: Optional[str] = None, stdout_path: Optional[str] = None,
+                 stderr_path: Optional[Path] = None) -> None:
         self.name = name
         self.cmd = list(cmd)
-        slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_")  # "vuf_container (a, b)": no spaces in a path
-        self._stderr = tempfile.NamedTemporaryFile(prefix=f"vuf-{slug}-", suffix=".stderr", delete=False)
+        self.stderr_path = Path(stderr_path) if stderr_path is not None else None
+        self._stderr_text: Optional[str] = None  # a removed temporary file's text
+        if self.stderr_path is not None:
+            self.stderr_path.parent.mkdir(parents=True, exist_ok=True)
+            self._stderr = open(self.stderr_path, "wb")
+        else:
+            slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_")  # "vuf_container (a, b)": no spaces
+            self._stderr = tempfile.NamedTemporaryFile(prefix=f"vuf-{slug}-", suffix=".stderr", delete=False)
         self._stdout = open(stdout_path, "wb") if stdout_path else subprocess.DEVNULL
         self.popen = subprocess.Popen(self.cmd, env=dict(env), cwd=cwd, stdin=subprocess.DEVNULL,
                                       stdout=self._stdout, stderr=self._stderr,
@@ -100,9 +109,12 @@ class NodeProcess:
 
     def stderr_tail(self, lines: int = 20) -> str:
         """The last lines the process wrote to stderr (also after `stop`)."""
-        if not self._stderr.closed:
-            self._stderr.flush()
-        text = Path(self._stderr.name).read_text(errors="replace")
+        if self._stderr_text is not None:
+            text = self._stderr_text
+        else:
+            if not self._stderr.closed:
+                self._stderr.flush()
+            text = Path(self._stderr.name).read_text(errors="replace")
         return "\n".join(text.splitlines()[-lines:])
 
     def send(self, sig: int) -> None:
@@ -135,6 +147,10 @@ class NodeProcess:
 
     def _close_files(self) -> None:
         self._stderr.close()
+        if self.stderr_path is None and self._stderr_text is None:  # a temporary file: nothing left in /tmp
+            path = Path(self._stderr.name)
+            self._stderr_text = path.read_text(errors="replace")
+            path.unlink()
         if self._stdout is not subprocess.DEVNULL:
             self._stdout.close()
 
