@@ -183,8 +183,9 @@ def test_killed_node_fails_the_run(victim, tmp_path, ros_domain, node_children, 
     assert f"node '{victim}' died" in stderr, stderr[-2000:]
     log = out / "logs" / f"{victim}.log"  # the dead node's whole log stays with the run, named
     assert f"(the whole log: {log})" in stderr, stderr[-2000:]
-    logs = {name: (out / "logs" / f"{name}.log").read_text() for name in pids}
-    assert all("[INFO]" in text for text in logs.values()), logs  # every node's log, not the victim's alone
+    assert sorted(p.name for p in (out / "logs").iterdir()) == sorted(f"{name}.log" for name in pids)
+    # every node's log, not the victim's alone (arm_sim logs nothing of its own before the end)
+    assert "[mcap_recorder]: recording" in (out / "logs" / "mcap_recorder.log").read_text()
     for node, pid in pids.items():  # every node was stopped and reaped
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
