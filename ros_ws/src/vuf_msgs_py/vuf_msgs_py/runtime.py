@@ -1,9 +1,9 @@
 """The one way our nodes run: the Jazzy shutdown idiom with a persistent executor.
 
 Spinning in bounded slices (`Slices`) in a ``while rclpy.ok()`` loop exits cleanly on
-shutdown (``spin()`` of the PyPI wheel's EventsExecutor does not); SIGINT/SIGTERM raise ExternalShutdownException or
-KeyboardInterrupt, both end the node quietly, and a node may end its own run by setting
-``node.finished`` (arm_sim does at the end of the scenario's duration).
+shutdown (``spin()`` of the PyPI wheel's EventsExecutor does not); SIGINT/SIGTERM raise
+ExternalShutdownException or KeyboardInterrupt, both end the node quietly, and a node may end
+its own run by setting ``node.finished`` (arm_sim does at the end of the scenario's duration).
 
 Once the node is built, its start-up heap is frozen out of the garbage collector, and a node
 that asks for it runs under SCHED_FIFO (`configure_scheduling`): both are what real-time mode
@@ -122,7 +122,7 @@ class Slices:
 
     Not ``spin_once`` in a loop: the wheel's EventsExecutor calls ``Context.ok()`` (Python, a
     lock) and releases and retakes the GIL around every event there, ~12 % of a composed lockstep
-    step (py-spy); a composed run steps ~12 % faster in slices (docs/benchmarks.md). Not a
+    step (py-spy); a composed run steps ~13 % faster in slices (docs/benchmarks.md). Not a
     timeout alone either: while events keep coming (a lockstep chain), that executor's
     ``spin_until_future_complete`` does not return at its timeout. So a steady-clock timer on
     `node` completes each slice's Future; the timeout still ends a slice when nothing else runs."""
